@@ -1,0 +1,129 @@
+"""Named throws and the random throw generator.
+
+All positions are in the world (robot base) frame, z up [m]; velocities [m/s].
+The start tip (disc centre at the ready pose) is at about (0.307, 0.000, 0.330).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from paddlecatch.ball.state import BallState
+from paddlecatch.exceptions import ConfigError
+
+# Disc centre at the ready pose with the default paddle (checked against the
+# model in tests/test_scenarios.py).
+START_TIP_WORLD = (0.30689, 0.0, 0.33028)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A ball's initial state and where it came from.
+
+    Attributes:
+        name: scenario name; description: one line.
+        p_world: (3,) initial ball centre [m]; v_world: (3,) initial velocity [m/s].
+        seed: the seed of a random throw (None for named ones).
+    """
+
+    name: str
+    description: str
+    p_world: tuple[float, float, float]
+    v_world: tuple[float, float, float]
+    seed: int | None = None
+
+    def initial_state(self) -> BallState:
+        return BallState.at(self.p_world, self.v_world)
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "description": self.description,
+                "p_world": list(self.p_world), "v_world": list(self.v_world), "seed": self.seed}
+
+
+def _named() -> dict[str, Scenario]:
+    x, y, z = START_TIP_WORLD
+    return {
+        "drop-down": Scenario(
+            "drop-down", "released at rest 1.0 m above and 0.2 m in front (+x) of the start tip",
+            (x + 0.2, y, z + 1.0), (0.0, 0.0, 0.0),
+        ),
+        "side": Scenario(
+            "side", "underhand toss from the robot's +y side, 1.3 m away",
+            (0.45, 1.3, 0.75), (0.0, -2.2, 2.3),
+        ),
+        "other-side": Scenario(
+            "other-side", "underhand toss from the robot's -y side, 1.3 m away",
+            (0.40, -1.3, 0.75), (0.0, 2.2, 2.3),
+        ),
+    }
+
+
+NAMED_SCENARIOS: dict[str, Scenario] = _named()
+RANDOM = "random"
+
+
+@dataclass(frozen=True)
+class ThrowDistribution:
+    """Human-like throws that always cross the workspace above the ground.
+
+    A target point is drawn inside the workspace; the release point 1.5-4 m
+    away horizontally, 0.5-2 m high, in front of or beside the robot; the
+    flight time follows from a horizontal speed drawn in ``speed_range``; the
+    initial velocity is the ballistic one that reaches the target. The path's
+    height is concave in time, so between the release and the target it stays
+    above min(release height, target height) > 0.
+
+    Attributes:
+        distance_range: horizontal release distance from the base [m].
+        height_range: release height [m].
+        azimuth_range: release direction about +z from +x [rad].
+        speed_range: horizontal speed [m/s].
+        target_radius_range: target distance from the base [m].
+        target_height_range: target height [m].
+    """
+
+    distance_range: tuple[float, float] = (1.5, 4.0)
+    height_range: tuple[float, float] = (0.5, 2.0)
+    azimuth_range: tuple[float, float] = (-2.0, 2.0)
+    speed_range: tuple[float, float] = (3.0, 7.0)
+    target_radius_range: tuple[float, float] = (0.35, 0.7)
+    target_height_range: tuple[float, float] = (0.3, 0.65)
+
+    def sample(self, seed: int, gravity: float = 9.81) -> Scenario:
+        """The throw of ``seed`` (reproducible)."""
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError("seed", f"got {seed!r}", "an integer >= 0")
+        rng = np.random.default_rng(int(seed))
+        az = rng.uniform(*self.azimuth_range)
+        d = rng.uniform(*self.distance_range)
+        p0 = np.array([d * np.cos(az), d * np.sin(az), rng.uniform(*self.height_range)])
+        tz = rng.uniform(*self.target_height_range)
+        tr = max(rng.uniform(*self.target_radius_range), tz + 0.05)
+        # target azimuth within 60 deg of the release direction, in front half
+        t_az = az + rng.uniform(-1.0, 1.0)
+        rho = np.sqrt(max(tr**2 - tz**2, 0.0025))
+        target = np.array([rho * np.cos(t_az), rho * np.sin(t_az), tz])
+        horizontal = np.linalg.norm((target - p0)[:2])
+        flight = horizontal / rng.uniform(*self.speed_range)
+        g = np.array([0.0, 0.0, -gravity])
+        v0 = (target - p0 - 0.5 * g * flight**2) / flight
+        return Scenario(
+            RANDOM, f"random human-like throw, seed {seed}",
+            tuple(float(v) for v in p0), tuple(float(v) for v in v0), int(seed),
+        )
+
+
+def get_scenario(name: str, seed: int | None = None) -> Scenario:
+    """A named scenario, or ``random`` with ``seed`` (default 0)."""
+    if name == RANDOM:
+        return ThrowDistribution().sample(0 if seed is None else seed)
+    if name not in NAMED_SCENARIOS:
+        valid = ", ".join([*NAMED_SCENARIOS, RANDOM])
+        raise ConfigError("scenario", f"unknown scenario {name!r}", valid)
+    return NAMED_SCENARIOS[name]
+
+
+def scenario_names() -> list[str]:
+    return [*NAMED_SCENARIOS, RANDOM]

@@ -1,0 +1,198 @@
+"""The closed-loop catch controller: one object per episode, one ``tick`` per 1 ms.
+
+It owns the controller's state (phase, last normal command, stop ramp) and
+turns the arm's kinematics and the ball's measured state into a joint velocity
+command. Stage references come from :mod:`paddlecatch.control.references`;
+the tracker is :func:`paddlecatch.control.tracking.track_step`, the same one
+the planner unrolls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from paddlecatch.ball.params import PhysicsConfig
+from paddlecatch.control.config import ControllerConfig
+from paddlecatch.control.phases import Phase
+from paddlecatch.control.references import (
+    BallStopReference,
+    InterceptSpline,
+    TipReference,
+    at_midstep,
+    decelerate_reference,
+    normalize,
+)
+from paddlecatch.control.splines import smoothstep5
+from paddlecatch.control.tracking import ArmKinematics, track_step
+
+
+@dataclass(frozen=True)
+class CatchTargets:
+    """What the catcher follows (from the planner).
+
+    Attributes:
+        t_start: start of stage 1 [s]; t_c: intercept time [s]; face: +1 / -1;
+        spline: stage-1 reference; ball_ref: stage-2 ball reference (batch of one).
+    """
+
+    t_start: float
+    t_c: float
+    face: int
+    spline: InterceptSpline
+    ball_ref: BallStopReference
+
+    @property
+    def t_rest(self) -> float:
+        """End of the slowdown [s]."""
+        return float(self.t_c + self.ball_ref.slowdown[0])
+
+
+@dataclass
+class Catcher:
+    """Stateful controller of one catch.
+
+    Attributes:
+        controller: gains and timings; physics: ball parameters (radius, g, dt).
+        q_rest: null-space target [rad]; length_scale: L [m]; standoff: [m];
+        workspace_radius: [m]; targets: the plan, or None (the arm waits).
+    """
+
+    controller: ControllerConfig
+    physics: PhysicsConfig
+    q_rest: np.ndarray
+    length_scale: float
+    standoff: float
+    workspace_radius: float
+    targets: CatchTargets | None
+    phase: Phase = Phase.WAITING
+    ball_entered: bool = False
+    stop_started_t: float | None = None
+    arm_stopped_t: float | None = None
+    rest_since_t: float | None = None
+    frozen_t: float | None = None
+    _n_prev: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
+    _hold_p: np.ndarray | None = None
+    _behaviour_t: float | None = None
+
+    @property
+    def face(self) -> int:
+        return 1 if self.targets is None else self.targets.face
+
+    def tick(self, t: float, q: np.ndarray, arm: ArmKinematics, p_ball: np.ndarray,
+             v_ball: np.ndarray) -> np.ndarray:
+        """Joint velocity command (7,) [rad/s] for the tick starting at t [s].
+
+        Args:
+            q: (7,) joint positions [rad]; arm: kinematics at q (batch of one);
+            p_ball, v_ball: (3,) measured ball state [m, m/s].
+        """
+        self._update_phase(t, p_ball)
+        if self.phase in (Phase.WAITING, Phase.FROZEN) or self.arm_stopped_t is not None:
+            return np.zeros(7)
+        ref = self._reference(t, arm, p_ball[None], v_ball[None])
+        res = track_step(arm, q[None], ref, self.q_rest, self.length_scale, self.controller.gains)
+        return res.dq[0] * self._stop_scale(t)
+
+    # -- phases ---------------------------------------------------------------------------
+
+    def _update_phase(self, t: float, p_ball: np.ndarray) -> None:
+        r = self.physics.ball_radius
+        inside = np.linalg.norm(p_ball) <= self.workspace_radius + r
+        self.ball_entered |= bool(inside)
+        if self.phase == Phase.FROZEN or self.targets is None:
+            return
+        left = self.ball_entered and not inside
+        grounded = p_ball[2] <= r + 1e-3 and t > self.targets.t_c
+        if self.phase != Phase.WAITING and (left or grounded) and self.arm_stopped_t is None:
+            self.phase, self.frozen_t = Phase.FROZEN, t
+            return
+        if self.phase == Phase.WAITING and t >= self.targets.t_start - 1e-9:
+            self.phase = Phase.INTERCEPT
+        if self.phase == Phase.INTERCEPT and t >= self.targets.t_c - 1e-9:
+            self.phase = Phase.DECELERATE
+            self._n_prev = self.targets.ball_ref.n_c.copy()
+        if self.phase == Phase.DECELERATE and t >= self.targets.t_rest - 1e-9:
+            self.phase = Phase.LEVEL_AND_HOLD
+            if self.controller.after == "drop":
+                self.stop_started_t = t
+
+    def _stop_scale(self, t: float) -> float:
+        if self.stop_started_t is None:
+            return 1.0
+        s = (t - self.stop_started_t) / max(self.controller.stop_duration, 1e-9)
+        if s >= 1.0:
+            self.arm_stopped_t = t
+            return 0.0
+        return float(1.0 - smoothstep5(np.array(s))[0])
+
+    # -- references -----------------------------------------------------------------------
+
+    def _reference(self, t: float, arm: ArmKinematics, p_ball, v_ball) -> TipReference:
+        dt = self.physics.dt
+        if self.phase == Phase.INTERCEPT:
+            return at_midstep(self.targets.spline.at, t, dt)
+        ctrl = self.controller
+        ball_ref = self.targets.ball_ref.at(t)
+        if self.phase == Phase.LEVEL_AND_HOLD and ctrl.after in ("roll", "toss"):
+            special = self._behaviour_reference(t, arm, p_ball, v_ball, ball_ref)
+            if special is not None:
+                return special
+        ref = decelerate_reference(
+            p_ball, v_ball, ball_ref, self.targets.ball_ref.n_c, self._n_prev,
+            self.physics.g_world, self.standoff, dt, ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor,
+        )
+        self._n_prev = ref.n_d
+        if self.phase == Phase.LEVEL_AND_HOLD and self.stop_started_t is None:
+            self._watch_rest(t, arm, v_ball)
+        return ref
+
+    def _watch_rest(self, t: float, arm: ArmKinematics, v_ball: np.ndarray) -> None:
+        """Start the stop once the ball is at rest on a level paddle (or on timeout)."""
+        ctrl = self.controller
+        tilt = np.arccos(np.clip(arm.R_world_face[0, 2, 2], -1.0, 1.0))
+        v_paddle_rel = np.linalg.norm(v_ball[0])
+        at_rest = v_paddle_rel < ctrl.level_speed and tilt < ctrl.level_tilt
+        if not at_rest:
+            self.rest_since_t = None
+        elif self.rest_since_t is None:
+            self.rest_since_t = t
+        timed_out = t >= self.targets.t_rest + ctrl.level_timeout
+        settled = self.rest_since_t is not None and t - self.rest_since_t >= ctrl.level_hold
+        if settled and ctrl.after in ("roll", "toss"):
+            self._behaviour_t = t
+            self._hold_p = arm.p_world_tip.copy()
+        elif settled or timed_out:
+            self.stop_started_t = t
+
+    def _behaviour_reference(self, t, arm, p_ball, v_ball, ball_ref) -> TipReference | None:
+        """``roll``: tilt the level paddle by ``roll_tilt`` and stop; ``toss``: push the
+        ball up and sideways to ``toss_speed`` and stop (it flies off)."""
+        if self._behaviour_t is None:
+            return None
+        ctrl, dt = self.controller, self.physics.dt
+        tau = t - self._behaviour_t
+        if ctrl.after == "roll":
+            duration = 0.4
+            s, ds = smoothstep5(np.array([tau / duration]))
+            angle = ctrl.roll_tilt * s
+            axis = np.array([[0.0, 1.0, 0.0]])  # tilt toward +x, away from the base
+            n_d = np.concatenate([np.sin(angle), [0.0], np.cos(angle)])[None]
+            w_d = axis * (ctrl.roll_tilt * ds / duration)
+            if tau >= duration and self.stop_started_t is None:
+                self.stop_started_t = t
+            return TipReference(self._hold_p, np.zeros((1, 3)), n_d, w_d)
+        duration = 0.15
+        direction = normalize(np.array([[0.0, -np.sign(self._hold_p[0, 1] or 1.0), 1.0]]))
+        s, ds = smoothstep5(np.array([tau / duration]))
+        a_cmd = direction * (ctrl.toss_speed * ds / duration)
+        if tau >= duration and self.stop_started_t is None:
+            self.stop_started_t = t
+        ref = (p_ball, v_ball, a_cmd)
+        out = decelerate_reference(
+            p_ball, v_ball, ref, self._n_prev, self._n_prev, self.physics.g_world,
+            self.standoff, dt, 0.0, 0.0, ctrl.force_floor,
+        )
+        self._n_prev = out.n_d
+        return out

@@ -1,0 +1,184 @@
+"""Run one catch: plan, then simulate arm and ball at 1 ms. No file I/O.
+
+The loop, per 1 ms tick starting at t_k:
+
+1. the catcher turns (q_k, ball_k) into a joint velocity command dq_k;
+2. the arm integrates q_{k+1} = q_k + dq_k dt (the ideal robot);
+3. the paddle's pose at q_{k+1} and its velocity over the tick (mean linear
+   velocity (p_{k+1} - p_k) / dt, angular J_w(q_{k+1}) dq_k) go to the ball
+   engine, which advances the ball to t_{k+1}.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from paddlecatch.ball.physics import ContactEvent, Disc, step_ball
+from paddlecatch.ball.scenarios import Scenario
+from paddlecatch.control.catcher import Catcher, CatchTargets
+from paddlecatch.control.phases import Phase
+from paddlecatch.planning.intercept import PlanResult, plan_intercept
+from paddlecatch.planning.system import CatchSystem
+
+NO_PLAN_DURATION = 2.5
+
+
+@dataclass(frozen=True)
+class Episode:
+    """A recorded catch, one row per 1 ms step (SI units, world = base frame).
+
+    Attributes:
+        t: (N,) [s]; q, dq: (N, 7) [rad, rad/s] panda_joint1..7 (dq[k] is the
+            command that moved q[k-1] to q[k]; dq[0] = 0).
+        tip_pos: (N, 3) disc centre [m]; tip_vel: (N, 3) its velocity [m/s];
+        tip_rot: (N, 3, 3) face frame, z the catching face's normal.
+        ball_pos, ball_vel, ball_spin: (N, 3) [m, m/s, rad/s].
+        phase: (N,) :class:`~paddlecatch.control.phases.Phase`.
+        contact: (N,) ball touching the paddle (gap <= contact tolerance).
+        paddle_event, ground_event: (N,) :class:`~paddlecatch.ball.physics.ContactEvent`.
+        contact_velocity: (N, 3) relative velocity ball - paddle at the contact
+            point before that step's impulse [m/s] (0 when not touching).
+        paddle_gap: (N,) gap between ball surface and disc after the flight
+            step, before projection [m] (<= 0: touching, first contact).
+        contact_offset: (N,) distance of the contact point from the disc centre
+            in the face plane [m] (NaN when not touching).
+        plan: the stage-0 result; scenario; system; face: +1 / -1.
+        arm_stopped_t, frozen_t: when the arm stopped / froze [s] (or None).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    tip_pos: np.ndarray
+    tip_vel: np.ndarray
+    tip_rot: np.ndarray
+    ball_pos: np.ndarray
+    ball_vel: np.ndarray
+    ball_spin: np.ndarray
+    phase: np.ndarray
+    contact: np.ndarray
+    paddle_event: np.ndarray
+    ground_event: np.ndarray
+    contact_velocity: np.ndarray
+    contact_offset: np.ndarray
+    paddle_gap: np.ndarray
+    plan: PlanResult = field(repr=False)
+    scenario: Scenario = field(repr=False)
+    system: CatchSystem = field(repr=False)
+    face: int = 1
+    arm_stopped_t: float | None = None
+    frozen_t: float | None = None
+
+    ARRAYS = (
+        "t", "q", "dq", "tip_pos", "tip_vel", "tip_rot", "ball_pos", "ball_vel", "ball_spin",
+        "phase", "contact", "paddle_event", "ground_event", "contact_velocity", "contact_offset",
+        "paddle_gap",
+    )
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+class _Recorder:
+    def __init__(self, n: int) -> None:
+        self.n = 0
+        shapes = {
+            "t": (), "q": (7,), "dq": (7,), "tip_pos": (3,), "tip_vel": (3,), "tip_rot": (3, 3),
+            "ball_pos": (3,), "ball_vel": (3,), "ball_spin": (3,), "contact_velocity": (3,),
+            "contact_offset": (), "paddle_gap": (),
+        }
+        self.arrays = {k: np.zeros((n, *s)) for k, s in shapes.items()}
+        for name in ("phase", "paddle_event", "ground_event"):
+            self.arrays[name] = np.zeros(n, dtype=np.int8)
+        self.arrays["contact"] = np.zeros(n, dtype=bool)
+
+    def add(self, **row) -> None:
+        for key, value in row.items():
+            self.arrays[key][self.n] = value
+        self.n += 1
+
+    def finish(self) -> dict[str, np.ndarray]:
+        out = {k: v[: self.n].copy() for k, v in self.arrays.items()}
+        for v in out.values():
+            v.setflags(write=False)
+        return out
+
+
+def _duration(system: CatchSystem, plan: PlanResult) -> float:
+    ctrl = system.controller
+    if plan.plan is None:
+        return NO_PLAN_DURATION
+    p = plan.plan
+    return p.t_c + p.slowdown + ctrl.level_timeout + ctrl.stop_duration + ctrl.record_after_stop + 0.6
+
+
+def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None) -> Episode:
+    """Plan and simulate one catch of ``scenario`` (deterministic)."""
+    physics, dt = system.physics, system.physics.dt
+    ball = scenario.initial_state()
+    plan = plan_intercept(system, ball, 0.0)
+    targets = None
+    if plan.plan is not None:
+        p = plan.plan
+        targets = CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref)
+    catcher = Catcher(
+        system.controller, physics, system.q_start, system.length_scale, system.standoff,
+        system.planner.workspace_radius, targets,
+    )
+    face = np.array([float(catcher.face)])
+    duration = _duration(system, plan) if max_duration is None else max_duration
+    steps = int(round(duration / dt))
+    rec = _Recorder(steps + 1)
+    q = system.q_start.copy()
+    arm = system.arm(q[None], face)
+    paddle = system.robot.paddle
+    rec.add(t=0.0, q=q, dq=np.zeros(7), tip_pos=arm.p_world_tip[0], tip_vel=np.zeros(3),
+            tip_rot=arm.R_world_face[0], ball_pos=ball.p_world, ball_vel=ball.v_world,
+            ball_spin=ball.w_world, phase=int(catcher.phase), contact_offset=np.nan,
+            paddle_gap=np.inf)
+    for k in range(steps):
+        t = k * dt
+        dq = catcher.tick(t, q, arm, ball.p_world, ball.v_world)
+        q = q + dt * dq
+        new_arm = system.arm(q[None], face)
+        v_tip = (new_arm.p_world_tip[0] - arm.p_world_tip[0]) / dt
+        w_tip = new_arm.J_world_tip[0, 3:] @ dq
+        arm = new_arm
+        disc = Disc(arm.p_world_tip[0], arm.R_world_face[0], v_tip, w_tip, paddle.radius,
+                    paddle.thickness, paddle.restitution, paddle.friction)
+        step = step_ball(ball, disc, physics)
+        ball = step.state
+        touching = step.paddle_gap_raw <= physics.contact_tolerance
+        rec.add(
+            t=(k + 1) * dt, q=q, dq=dq, tip_pos=arm.p_world_tip[0], tip_vel=v_tip,
+            tip_rot=arm.R_world_face[0], ball_pos=ball.p_world, ball_vel=ball.v_world,
+            ball_spin=ball.w_world, phase=int(catcher.phase), contact=touching,
+            paddle_event=int(step.paddle_event), ground_event=int(step.ground_event),
+            contact_velocity=step.u_paddle,
+            contact_offset=_offset(ball.p_world, disc) if touching else np.nan,
+            paddle_gap=step.paddle_gap_raw,
+        )
+        if _finished(catcher, (k + 1) * dt, system):
+            break
+    return Episode(**rec.finish(), plan=plan, scenario=scenario, system=system,
+                   face=catcher.face, arm_stopped_t=catcher.arm_stopped_t,
+                   frozen_t=catcher.frozen_t)
+
+
+def _offset(p_ball: np.ndarray, disc: Disc) -> float:
+    """Distance of the ball centre's projection on the face plane from the disc centre [m]."""
+    local = disc.R_world.T @ (p_ball - disc.p_world)
+    return float(np.hypot(local[0], local[1]))
+
+
+def _finished(catcher: Catcher, t: float, system: CatchSystem) -> bool:
+    after = system.controller.record_after_stop
+    for t_end in (catcher.arm_stopped_t, catcher.frozen_t):
+        if t_end is not None and t >= t_end + after:
+            return True
+    return False
+
+
+__all__ = ["Episode", "run_episode", "ContactEvent", "Phase"]

@@ -1,0 +1,37 @@
+"""Exceptions raised by paddlecatch.
+
+All errors derive from :class:`PaddlecatchError`. Expected outcomes of a catch
+(``unreachable``, ``missed``...) are *not* exceptions: they are returned in the
+episode summary with a reason.
+"""
+
+from __future__ import annotations
+
+
+class PaddlecatchError(Exception):
+    """Root of every error raised by paddlecatch."""
+
+
+class ConfigError(PaddlecatchError, ValueError):
+    """A parameter is outside its valid range.
+
+    Attributes:
+        field: dotted name of the offending field (e.g. ``ball.p_world``).
+        valid: human-readable description of the valid range or options.
+    """
+
+    def __init__(self, field: str, message: str, valid: str | None = None) -> None:
+        self.field = field
+        self.valid = valid
+        text = f"{field}: {message}"
+        if valid:
+            text += f" (valid: {valid})"
+        super().__init__(text)
+
+
+class ScenarioError(ConfigError):
+    """A scenario (name or file) is malformed or unknown."""
+
+
+class ModelError(PaddlecatchError):
+    """The robot model could not be built or loaded."""

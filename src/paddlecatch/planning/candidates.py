@@ -1,0 +1,149 @@
+"""Candidate intercepts along the ball's predicted path, and their references.
+
+A candidate is a time on the predicted path (every step, 1 ms) where the ball
+is inside the workspace hemisphere and above ``min_ball_height``. For each one
+this module chooses the slowdown time (the longest whose stopping path stays
+inside the workspace and above the ground), the contact normal, the catching
+face (the one that needs less rotation from the start pose) and the tip's
+intercept point, and builds the stage-1 and stage-2 references.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from paddlecatch.control.references import BallStopReference, InterceptSpline, contact_normal
+from paddlecatch.control.splines import stop_initial_jerk, stop_profile
+from paddlecatch.planning.system import CatchSystem
+
+STOP_PATH_SAMPLES = 9
+
+
+class Candidates(NamedTuple):
+    """B candidate intercepts (SI, world frame).
+
+    Attributes:
+        index: (B,) row in the predicted path; t_c: (B,) intercept time [s].
+        p_ball, v_ball, a_ball: (B, 3) predicted ball state at t_c.
+        slowdown: (B,) chosen T_s [s]; n_c: (B, 3) contact normal;
+        face: (B,) +1 front / -1 back; p_tip: (B, 3) tip intercept point [m].
+    """
+
+    index: np.ndarray
+    t_c: np.ndarray
+    p_ball: np.ndarray
+    v_ball: np.ndarray
+    a_ball: np.ndarray
+    slowdown: np.ndarray
+    n_c: np.ndarray
+    face: np.ndarray
+    p_tip: np.ndarray
+
+    def take(self, rows: np.ndarray) -> Candidates:
+        return Candidates(*(field[rows] for field in self))
+
+    def __len__(self) -> int:  # type: ignore[override]
+        return len(self.t_c)
+
+
+def in_workspace(p_world: np.ndarray, radius: float, min_height: float) -> np.ndarray:
+    """(N,) mask of points inside the hemisphere of ``radius`` [m] and above ``min_height``."""
+    return (np.linalg.norm(p_world, axis=-1) <= radius) & (p_world[..., 2] >= min_height)
+
+
+def first_ground_contact(path: np.ndarray, ball_radius: float) -> int:
+    """Row of the first ground contact on a predicted path (len(path) if none):
+    a catch must happen before the ball touches the ground."""
+    touching = np.flatnonzero(path[:, 2] <= ball_radius + 1e-9)
+    return int(touching[0]) if len(touching) else len(path)
+
+
+def stop_path_ok(
+    system: CatchSystem, p_c: np.ndarray, v_c: np.ndarray, a_c: np.ndarray, slowdown: np.ndarray
+) -> np.ndarray:
+    """(B,) whether the planned stopping path of the ball stays in the workspace."""
+    cfg = system.planner
+    ok = np.ones(len(p_c), dtype=bool)
+    for s in np.linspace(0.0, 1.0, STOP_PATH_SAMPLES):
+        disp, _, _ = stop_profile(v_c, a_c, s * slowdown, slowdown)
+        ok &= in_workspace(p_c + disp, cfg.workspace_radius, cfg.stage2_min_height)
+    return ok
+
+
+def choose_slowdown(
+    system: CatchSystem, p_c: np.ndarray, v_c: np.ndarray, a_c: np.ndarray
+) -> np.ndarray:
+    """(B,) the longest allowed slowdown whose stopping path fits, NaN if none does."""
+    chosen = np.full(len(p_c), np.nan)
+    for T in system.controller.slowdowns:
+        free = np.isnan(chosen)
+        if not free.any():
+            break
+        ok = stop_path_ok(system, p_c[free], v_c[free], a_c[free], np.full(free.sum(), T))
+        rows = np.flatnonzero(free)[ok]
+        chosen[rows] = T
+    return chosen
+
+
+def start_normal(system: CatchSystem) -> np.ndarray:
+    """Front-face normal at the start pose (world)."""
+    return system.robot.tip_pose(system.q_start).n_world
+
+
+class CandidateSet(NamedTuple):
+    """Candidates and the counts of what was set aside before any rollout."""
+
+    candidates: Candidates
+    n_on_path: int
+    n_in_workspace: int
+    n_stop_path_rejected: int
+
+
+def make_candidates(system: CatchSystem, path: np.ndarray, t_path0: float, t_now: float) -> CandidateSet:
+    """Candidates from a predicted path.
+
+    Args:
+        path: (N, 9) rows [p, v, a] every ``dt`` from ``t_path0`` (see
+            :func:`paddlecatch.ball.physics.predict_flight`).
+        t_path0: time of the first row [s]; t_now: planning time [s].
+    """
+    cfg = system.planner
+    dt = system.physics.dt
+    t = t_path0 + dt * np.arange(len(path))
+    mask = in_workspace(path[:, :3], cfg.workspace_radius, cfg.min_ball_height)
+    mask &= t >= t_now + cfg.min_lead_time - 1e-9
+    mask &= np.arange(len(path)) < first_ground_contact(path, system.physics.ball_radius)
+    index = np.flatnonzero(mask)
+    p, v, a = path[index, :3], path[index, 3:6], path[index, 6:9]
+    slowdown = choose_slowdown(system, p, v, a)
+    keep = ~np.isnan(slowdown)
+    index, p, v, a, slowdown = index[keep], p[keep], v[keep], a[keep], slowdown[keep]
+    n_c = contact_normal(v, a, slowdown)
+    n0 = start_normal(system)
+    face = np.where(n_c @ n0 >= 0.0, 1.0, -1.0)
+    p_tip = p - system.standoff * n_c
+    cands = Candidates(index, t[index], p, v, a, slowdown, n_c, face, p_tip)
+    return CandidateSet(cands, len(path), int(mask.sum()), int((~keep).sum()))
+
+
+def references(
+    system: CatchSystem, cands: Candidates, t0: float, p0_tip: np.ndarray, n0: np.ndarray
+) -> tuple[InterceptSpline, BallStopReference]:
+    """Stage-1 spline and stage-2 ball reference for each candidate.
+
+    Args:
+        t0: start of the motion [s]; p0_tip: (3,) tip position then [m];
+        n0: (3,) front-face normal then (the back face uses -n0).
+    """
+    B = len(cands)
+    spline = InterceptSpline.build(
+        np.full(B, t0), cands.t_c, np.broadcast_to(p0_tip, (B, 3)), cands.p_tip,
+        cands.v_ball, cands.a_ball, stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown),
+        cands.face[:, None] * n0, cands.n_c,
+    )
+    ball_ref = BallStopReference(
+        cands.t_c, cands.slowdown, cands.p_ball, cands.v_ball, cands.a_ball, cands.n_c
+    )
+    return spline, ball_ref

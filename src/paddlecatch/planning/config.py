@@ -1,0 +1,52 @@
+"""Configuration of stage 0, the intercept planner."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from paddlecatch.exceptions import ConfigError
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """What the planner searches and what it accepts.
+
+    Attributes:
+        workspace_radius: radius of the workspace hemisphere about the base [m]
+            (the Panda's reach, 855 mm).
+        min_ball_height: lowest ball centre height for a candidate intercept [m]
+            (keeps the disc, 0.09 m radius, above the ground).
+        min_lead_time: earliest intercept after the plan starts [s].
+        horizon: how far ahead the ball's path is predicted [s].
+        stage2_min_height: lowest ball height on the planned stopping path [m]
+            (disc radius + standoff + margin: the disc clears the ground at any tilt).
+        hold_time: the rollout goes on this long past the end of the slowdown [s].
+        max_track_error: largest tip position error allowed anywhere on the
+            rolled-out path [m]; max_normal_error: the same for the normal [rad].
+        contact_position_error: tip position error allowed at the intercept [m].
+        contact_velocity_error: tip velocity error allowed at the intercept [m/s].
+        contact_normal_error: normal error allowed at the intercept [rad].
+        min_disc_clearance: lowest point of the disc above the ground [m].
+    """
+
+    workspace_radius: float = 0.855
+    min_ball_height: float = 0.15
+    min_lead_time: float = 0.1
+    horizon: float = 3.0
+    stage2_min_height: float = 0.16
+    hold_time: float = 0.15
+    max_track_error: float = 0.01
+    max_normal_error: float = np.deg2rad(5.0)
+    contact_position_error: float = 0.002
+    contact_velocity_error: float = 0.02
+    contact_normal_error: float = np.deg2rad(2.0)
+    min_disc_clearance: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ConfigError(f"planner.{name}", f"got {value!r}", "a finite number >= 0")
+        if not 0.1 <= self.horizon <= 20.0:
+            raise ConfigError("planner.horizon", f"got {self.horizon!r}", "[0.1, 20] s")

@@ -1,0 +1,168 @@
+"""Stage 0: choose where and when to intercept the ball.
+
+1. Predict the ball's path (the simple engine without the paddle).
+2. Candidates every step (1 ms) where the path is inside the workspace
+   hemisphere and above the ground (:mod:`paddlecatch.planning.candidates`);
+   those whose stopping path cannot fit for any slowdown are set aside.
+3. Unroll stage 1 and stage 2 for all candidates at once
+   (:mod:`paddlecatch.planning.rollout`) and keep those whose *whole* motion
+   tracks its reference, meets the ball at the intercept with the planned
+   position, velocity and normal, and keeps the disc above the ground.
+4. Pick the survivor whose task Jacobian at the intercept, with its position
+   rows divided by the characteristic length, has the lowest condition number.
+
+When nothing survives the result is ``unreachable`` with the reason.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from paddlecatch.ball.physics import predict_flight
+from paddlecatch.ball.state import BallState
+from paddlecatch.control.references import BallStopReference, InterceptSpline
+from paddlecatch.planning.candidates import Candidates, make_candidates, references
+from paddlecatch.planning.rollout import RolloutResult, rollout
+from paddlecatch.planning.system import CatchSystem
+from paddlecatch.robot.kinematics import condition_numbers
+
+
+@dataclass(frozen=True)
+class InterceptPlan:
+    """The chosen intercept (SI, world frame).
+
+    Attributes:
+        t_start: start of the motion [s]; t_c: intercept time [s].
+        p_ball, v_ball, a_ball: predicted ball state at t_c.
+        p_tip: tip intercept point [m]; n_c: contact normal; face: +1 / -1.
+        slowdown: T_s [s]; condition_number: of the scaled task Jacobian at t_c.
+        q_contact: rolled-out configuration at t_c [rad].
+        spline, ball_ref: the references to follow (batch of one).
+    """
+
+    t_start: float
+    t_c: float
+    p_ball: np.ndarray
+    v_ball: np.ndarray
+    a_ball: np.ndarray
+    p_tip: np.ndarray
+    n_c: np.ndarray
+    face: int
+    slowdown: float
+    condition_number: float
+    q_contact: np.ndarray
+    spline: InterceptSpline = field(repr=False)
+    ball_ref: BallStopReference = field(repr=False)
+
+    def as_dict(self) -> dict:
+        return {
+            "t": self.t_c, "p": self.p_ball.tolist(), "v": self.v_ball.tolist(),
+            "p_tip": self.p_tip.tolist(), "normal": self.n_c.tolist(),
+            "face": "front" if self.face > 0 else "back", "slowdown": self.slowdown,
+            "condition_number": self.condition_number,
+        }
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Outcome of stage 0.
+
+    Attributes:
+        plan: the chosen intercept, or None when unreachable.
+        reason: why nothing was chosen ("" when a plan exists).
+        counts: how many candidates each check kept or rejected.
+        planning_ms: wall time of the planner [ms].
+        path: (N, 9) predicted ball path [p, v, a] from ``t_now``.
+    """
+
+    plan: InterceptPlan | None
+    reason: str
+    counts: dict[str, int]
+    planning_ms: float
+    path: np.ndarray = field(repr=False)
+
+    @property
+    def reachable(self) -> bool:
+        return self.plan is not None
+
+
+def accept(system: CatchSystem, result: RolloutResult) -> dict[str, np.ndarray]:
+    """Masks (B,) of the checks each rolled-out candidate passes."""
+    cfg = system.planner
+    return {
+        "tracks_whole_path": (result.max_position_error <= cfg.max_track_error)
+        & (result.max_normal_error <= cfg.max_normal_error),
+        "meets_ball": (result.contact_position_error <= cfg.contact_position_error)
+        & (result.contact_velocity_error <= cfg.contact_velocity_error)
+        & (result.contact_normal_error <= cfg.contact_normal_error),
+        "disc_above_ground": result.min_disc_height >= cfg.min_disc_clearance,
+    }
+
+
+def _reason(counts: dict[str, int]) -> str:
+    if counts["in_workspace"] == 0:
+        return "the ball's path never enters the workspace (0.855 m hemisphere) above the ground"
+    if counts["candidates"] == 0:
+        return "no intercept leaves room to stop the ball inside the workspace and above the ground"
+    for check, text in (
+        ("tracks_whole_path", "the arm cannot track the path to any intercept (singular or too fast)"),
+        ("meets_ball", "the arm cannot meet the ball with its velocity at any intercept"),
+        ("disc_above_ground", "every intercept drives the paddle into the ground"),
+    ):
+        if counts.get(check, 0) == 0:
+            return text
+    return "no candidate passed every check"
+
+
+def plan_intercept(
+    system: CatchSystem, ball: BallState, t_now: float = 0.0, q_now: np.ndarray | None = None,
+    rollout_fn=rollout,
+) -> PlanResult:
+    """Plan an intercept for a ball in state ``ball`` at time ``t_now`` [s].
+
+    The arm is assumed at rest at ``q_now`` (default: the start pose).
+    """
+    tic = time.perf_counter()
+    q0 = system.q_start if q_now is None else np.asarray(q_now, float)
+    path = predict_flight(ball, system.planner.horizon, system.physics)
+    cset = make_candidates(system, path, t_now, t_now)
+    counts = {"on_path": cset.n_on_path, "in_workspace": cset.n_in_workspace,
+              "stop_path_rejected": cset.n_stop_path_rejected,
+              "candidates": len(cset.candidates)}
+    plan = None
+    if len(cset.candidates):
+        plan, more = _select(system, cset.candidates, q0, t_now, rollout_fn)
+        counts.update(more)
+    reason = "" if plan is not None else _reason(counts)
+    return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path)
+
+
+def _select(system: CatchSystem, cands: Candidates, q0: np.ndarray, t0: float, rollout_fn):
+    tip0 = system.robot.tip_pose(q0)
+    spline, ball_ref = references(system, cands, t0, tip0.p_world_tip, tip0.n_world)
+    result = rollout_fn(system, q0, t0, cands.face, spline, ball_ref)
+    checks = accept(system, result)
+    ok = np.ones(len(cands), dtype=bool)
+    counts = {}
+    for name, mask in checks.items():
+        ok &= mask
+        counts[name] = int(ok.sum())
+    if not ok.any():
+        return None, counts
+    kappa = np.full(len(cands), np.inf)
+    kappa[ok] = condition_numbers(result.J_task_contact[ok], system.length_scale)
+    best = int(np.argmin(kappa))
+    one = np.array([best])
+    plan = InterceptPlan(
+        t_start=t0, t_c=float(cands.t_c[best]), p_ball=cands.p_ball[best].copy(),
+        v_ball=cands.v_ball[best].copy(), a_ball=cands.a_ball[best].copy(),
+        p_tip=cands.p_tip[best].copy(), n_c=cands.n_c[best].copy(),
+        face=int(cands.face[best]), slowdown=float(cands.slowdown[best]),
+        condition_number=float(kappa[best]), q_contact=result.q_contact[best].copy(),
+        spline=InterceptSpline(*(x[one] for x in spline)),
+        ball_ref=BallStopReference(*(x[one] for x in ball_ref)),
+    )
+    return plan, counts

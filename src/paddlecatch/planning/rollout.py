@@ -1,0 +1,124 @@
+"""Batched rollouts: the stage-1 and stage-2 controller unrolled for many candidates at once.
+
+Each candidate's closed loop runs from the start configuration: stage 1 tracks
+its intercept spline up to t_c, stage 2 tracks the ball's planned stopping
+path (as if the ball followed it exactly) for T_s plus a hold time. The
+rollout records what the planner needs to accept or reject each candidate:
+the worst tracking errors of both stages, the errors at the intercept, the
+configuration there and its task Jacobian, and the disc's ground clearance.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from paddlecatch.control.references import (
+    BallStopReference,
+    InterceptSpline,
+    TipReference,
+    at_midstep,
+    decelerate_reference,
+)
+from paddlecatch.control.tracking import track_step
+from paddlecatch.planning.system import CatchSystem
+
+
+class RolloutResult(NamedTuple):
+    """Per-candidate results (B,) of a rollout.
+
+    Attributes:
+        max_position_error: worst tip position error over the whole motion [m].
+        max_normal_error: worst normal error [rad].
+        contact_position_error: at t_c [m]; contact_velocity_error: [m/s];
+        contact_normal_error: [rad].
+        q_contact: (B, 7) configuration at t_c [rad].
+        J_task_contact: (B, 5, 7) task Jacobian at t_c.
+        min_disc_height: lowest point of the disc over the motion [m].
+        max_joint_speed: (B, 7) peak |dq| per joint [rad/s].
+    """
+
+    max_position_error: np.ndarray
+    max_normal_error: np.ndarray
+    contact_position_error: np.ndarray
+    contact_velocity_error: np.ndarray
+    contact_normal_error: np.ndarray
+    q_contact: np.ndarray
+    J_task_contact: np.ndarray
+    min_disc_height: np.ndarray
+    max_joint_speed: np.ndarray
+
+
+def _where(mask: np.ndarray, a: TipReference, b: TipReference) -> TipReference:
+    m = mask[:, None]
+    return TipReference(*(np.where(m, x, y) for x, y in zip(a, b)))
+
+
+def disc_lowest_point(p_tip: np.ndarray, n: np.ndarray, radius: float) -> np.ndarray:
+    """Height of the disc's lowest rim point [m]: z - R sqrt(1 - n_z^2)."""
+    return p_tip[:, 2] - radius * np.sqrt(np.clip(1.0 - n[:, 2] ** 2, 0.0, 1.0))
+
+
+def rollout(
+    system: CatchSystem,
+    q0: np.ndarray,
+    t0: float,
+    face: np.ndarray,
+    spline: InterceptSpline,
+    ball_ref: BallStopReference,
+) -> RolloutResult:
+    """Unroll the controller for B candidates from configuration ``q0`` at ``t0``."""
+    dt = system.physics.dt
+    gains = system.controller.gains
+    ctrl = system.controller
+    g = system.physics.g_world
+    B = len(face)
+    k_contact = np.rint((spline.t_c - t0) / dt).astype(int)
+    k_end = k_contact + np.rint((ball_ref.slowdown + system.planner.hold_time) / dt).astype(int)
+    q = np.tile(q0, (B, 1))
+    n_prev = ball_ref.n_c.copy()
+    out = RolloutResult(
+        np.zeros(B), np.zeros(B), np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf),
+        np.tile(q0, (B, 1)), np.zeros((B, 5, 7)), np.full(B, np.inf), np.zeros((B, 7)),
+    )
+    radius = system.robot.paddle.radius
+    p_prev = np.zeros((B, 3))
+    spline_v_c = spline.at(spline.t_c).v_d
+    for k in range(int(k_end.max()) + 1):
+        rows = np.flatnonzero(k_end >= k)
+        t = t0 + k * dt
+        arm = system.arm(q[rows], face[rows])
+        sub_spline = InterceptSpline(*(x[rows] for x in spline))
+        sub_ball = BallStopReference(*(x[rows] for x in ball_ref))
+        stage1 = k < k_contact[rows]
+        ref1 = at_midstep(sub_spline.at, t, dt)
+        p_ref, v_ref, a_ref = sub_ball.at(t)
+        ref2 = decelerate_reference(
+            p_ref, v_ref, (p_ref, v_ref, a_ref), sub_ball.n_c, n_prev[rows], g,
+            system.standoff, dt, ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor,
+        )
+        ref = _where(stage1, ref1, ref2)
+        n_prev[rows] = np.where(stage1[:, None], n_prev[rows], ref2.n_d)
+        res = track_step(arm, q[rows], ref, system.q_start, system.length_scale, gains)
+        e_p = np.linalg.norm(res.e_p, axis=1)
+        e_n = np.arcsin(np.clip(np.linalg.norm(res.e_n, axis=1), 0.0, 1.0))
+        out.max_position_error[rows] = np.maximum(out.max_position_error[rows], e_p)
+        out.max_normal_error[rows] = np.maximum(out.max_normal_error[rows], e_n)
+        low = disc_lowest_point(arm.p_world_tip, arm.R_world_face[:, :, 2], radius)
+        out.min_disc_height[rows] = np.minimum(out.min_disc_height[rows], low)
+        out.max_joint_speed[rows] = np.maximum(out.max_joint_speed[rows], np.abs(res.dq))
+        at_contact = k == k_contact[rows]
+        if at_contact.any():
+            c = rows[at_contact]
+            # tip velocity arriving at t_c: its mean over the last tick, as the
+            # ball's semi-implicit velocity is (positions stay consistent)
+            v_tip = (arm.p_world_tip[at_contact] - p_prev[c]) / dt
+            out.contact_velocity_error[c] = np.linalg.norm(v_tip - spline_v_c[c], axis=1)
+            out.contact_position_error[c] = e_p[at_contact]
+            out.contact_normal_error[c] = e_n[at_contact]
+            out.q_contact[c] = q[c]
+            out.J_task_contact[c] = res.J_task[at_contact]
+        q[rows] = q[rows] + dt * res.dq
+        p_prev[rows] = arm.p_world_tip
+    return out

@@ -1,0 +1,58 @@
+"""Everything a catch needs, built once: the robot, its batched kinematics and the configs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from paddlecatch.ball.params import PhysicsConfig
+from paddlecatch.control.config import ControllerConfig
+from paddlecatch.control.tracking import ArmKinematics, apply_face
+from paddlecatch.planning.config import PlannerConfig
+from paddlecatch.robot.kinematics import BatchKinematics
+from paddlecatch.robot.model import RobotModel
+from paddlecatch.robot.profiles import RobotProfile, get_profile
+
+
+@dataclass(frozen=True)
+class CatchSystem:
+    """The robot and all parameters of one catch (immutable).
+
+    Attributes:
+        robot: Panda + paddle model.
+        physics: ball and contact parameters.
+        controller: stage 1-3 controller configuration.
+        planner: stage 0 configuration.
+        profile: robot profile (``ideal`` or ``panda``).
+    """
+
+    robot: RobotModel = field(default_factory=RobotModel)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    profile: RobotProfile = field(default_factory=lambda: get_profile("ideal"))
+
+    @cached_property
+    def kinematics(self) -> BatchKinematics:
+        return BatchKinematics.from_model(self.robot)
+
+    @cached_property
+    def length_scale(self) -> float:
+        """Characteristic length L: Angeles's natural length at the start pose [m]."""
+        return self.robot.length_scale
+
+    @property
+    def q_start(self) -> np.ndarray:
+        return self.robot.q_start
+
+    @property
+    def standoff(self) -> float:
+        """Ball centre to disc centre when the ball rests on the face centre [m]."""
+        return self.physics.ball_radius + 0.5 * self.robot.paddle.thickness
+
+    def arm(self, q: np.ndarray, face: np.ndarray) -> ArmKinematics:
+        """Batched kinematics of configurations ``q`` (B, 7) with faces (B,)."""
+        p, R, J = self.kinematics.forward(q)
+        return ArmKinematics(p, apply_face(R, face), J)

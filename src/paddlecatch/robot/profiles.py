@@ -1,0 +1,50 @@
+"""Robot profiles: which limits the planner and controller enforce.
+
+* ``ideal``: the seed report's arm - limits are not enforced, only reported.
+* ``panda``: Franka's published limits hold for the whole motion (a later
+  issue; registered here so that the CLI lists it and says it is not yet
+  available).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from paddlecatch.exceptions import ConfigError
+from paddlecatch.robot.limits import FRANKA_PANDA_LIMITS, JointLimits
+
+
+@dataclass(frozen=True)
+class RobotProfile:
+    """A named set of enforced limits.
+
+    Attributes:
+        name: profile name.
+        enforce_limits: whether planning and control keep within ``limits``.
+        limits: the limits every run is compared against (Franka's table).
+        description: one line for ``--help`` and the summary.
+    """
+
+    name: str
+    enforce_limits: bool
+    limits: JointLimits
+    description: str
+
+
+PROFILES: dict[str, RobotProfile] = {
+    "ideal": RobotProfile(
+        "ideal", False, FRANKA_PANDA_LIMITS,
+        "the seed report's arm: Franka's limits are reported, not enforced",
+    ),
+}
+
+PLANNED_PROFILES = {"panda": "Franka's limits enforced (not implemented yet)"}
+
+
+def get_profile(name: str) -> RobotProfile:
+    """The profile called ``name``; raises :class:`ConfigError` listing the valid ones."""
+    if name in PROFILES:
+        return PROFILES[name]
+    if name in PLANNED_PROFILES:
+        raise ConfigError("robot", f"profile {name!r} is not available yet", ", ".join(PROFILES))
+    raise ConfigError("robot", f"unknown profile {name!r}", ", ".join(PROFILES))

@@ -1,0 +1,1 @@
+"""Plots and viewers. The core never imports this package."""

@@ -1,0 +1,88 @@
+"""The report's plots of an episode (matplotlib, headless Agg backend).
+
+* ``ball.png``: ball position and velocity vs time;
+* ``velocity.png``: ball vs tip velocity, per axis;
+* ``joints.png``: joint velocities;
+
+each with the stage boundaries (phase changes) and the first contact marked.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+PHASE_NAMES = ("waiting", "intercept", "decelerate", "level & hold", "frozen")
+AXES = "xyz"
+
+
+def _marks(ax, t, phase, first_contact_t) -> None:
+    changes = np.flatnonzero(np.diff(phase)) + 1
+    for i in changes:
+        ax.axvline(t[i], color="0.6", lw=0.8, ls="--")
+        ax.text(t[i], 1.0, f" {PHASE_NAMES[phase[i]]}", transform=ax.get_xaxis_transform(),
+                fontsize=7, color="0.4", va="top", rotation=90)
+    if first_contact_t is not None:
+        ax.axvline(first_contact_t, color="tab:red", lw=1.0, label="first contact")
+
+
+def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None) -> list[Path]:
+    """Write the three PNG plots of an episode's arrays; returns their paths.
+
+    Args:
+        data: the ``episode.npz`` arrays (t, ball_pos, ball_vel, tip_vel, dq, phase).
+        first_contact_t: time of first contact [s] or None.
+    """
+    out_dir = Path(out_dir)
+    t, phase = data["t"], data["phase"]
+    paths = []
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, c in enumerate(AXES):
+        axes[0].plot(t, data["ball_pos"][:, i], label=f"p_{c}")
+        axes[1].plot(t, data["ball_vel"][:, i], label=f"v_{c}")
+    axes[0].set_ylabel("ball position [m]")
+    axes[1].set_ylabel("ball velocity [m/s]")
+    axes[1].set_xlabel("t [s]")
+    for ax in axes:
+        _marks(ax, t, phase, first_contact_t)
+        ax.legend(fontsize=8, loc="best")
+        ax.grid(alpha=0.3)
+    fig.suptitle("Ball kinematics")
+    paths.append(_save(fig, out_dir / "ball.png"))
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for i, c in enumerate(AXES):
+        axes[i].plot(t, data["ball_vel"][:, i], label="ball", lw=1.5)
+        axes[i].plot(t, data["tip_vel"][:, i], label="paddle tip", lw=1.0, ls="--")
+        axes[i].set_ylabel(f"v_{c} [m/s]")
+        _marks(axes[i], t, phase, first_contact_t)
+        axes[i].grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle("Ball vs paddle-tip velocity (equal at first contact)")
+    paths.append(_save(fig, out_dir / "velocity.png"))
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for j in range(data["dq"].shape[1]):
+        ax.plot(t, data["dq"][:, j], label=f"joint {j + 1}", lw=1.0)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("joint velocity [rad/s]")
+    _marks(ax, t, phase, first_contact_t)
+    ax.legend(fontsize=7, ncol=4)
+    ax.grid(alpha=0.3)
+    fig.suptitle("Joint velocities")
+    paths.append(_save(fig, out_dir / "joints.png"))
+    return paths
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
