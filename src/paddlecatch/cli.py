@@ -1,0 +1,185 @@
+"""Command line: ``paddlecatch run | scenarios | eval | urdf``. Thin: parse, configure, run, record, report."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from paddlecatch.ball.scenarios import NAMED_SCENARIOS, RANDOM, get_scenario, scenario_names
+from paddlecatch.control.config import AFTER_REST_BEHAVIOURS
+from paddlecatch.exceptions import PaddlecatchError
+from paddlecatch.robot.profiles import PLANNED_PROFILES, PROFILES
+
+EXIT_OK, EXIT_BAD_INPUT = 0, 2
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = _seed(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # exit 2 with a one-line message, as argparse does
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_BAD_INPUT, f"error: {message}\n")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    robots = [*PROFILES, *PLANNED_PROFILES]
+    parser = _Parser(prog="paddlecatch", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="plan and simulate one catch; write the episode files")
+    run.add_argument("scenario", nargs="?", default=None,
+                     help=f"scenario name: {', '.join(scenario_names())} (default drop-down)")
+    run.add_argument("--scenario-file", type=Path, help="TOML scenario file (see README)")
+    run.add_argument("--seed", type=_seed, help="seed of the random throw (random only)")
+    run.add_argument("--slowdown", type=_finite_float,
+                     help="slowdown time T_s [s] (default: the planner chooses)")
+    run.add_argument("--after", choices=AFTER_REST_BEHAVIOURS,
+                     help="what to do once the ball is at rest (default hold)")
+    run.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
+    run.add_argument("--out", type=Path, help="output folder (default runs/<scenario>)")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+
+    sub.add_parser("scenarios", help="list the scenarios and their initial states")
+
+    ev = sub.add_parser("eval", help="run many random throws in parallel and report")
+    ev.add_argument("--n", type=_positive_int, default=200, help="number of throws (default 200)")
+    ev.add_argument("--seed", type=_seed, default=0, help="first seed (default 0)")
+    ev.add_argument("--jobs", type=_positive_int, default=None, help="processes (default: cores)")
+    ev.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
+    ev.add_argument("--slowdown", type=_finite_float, help="slowdown time T_s [s]")
+    ev.add_argument("--out", type=Path, default=Path("runs/eval"), help="output folder")
+
+    urdf = sub.add_parser("urdf", help="write the composed robot URDF (arm + hand + paddle)")
+    urdf.add_argument("--out", type=Path, default=Path("panda_paddle.urdf"))
+    urdf.add_argument("--mesh-paths", choices=("absolute", "package"), default="absolute")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        return {"run": cmd_run, "scenarios": cmd_scenarios, "eval": cmd_eval,
+                "urdf": cmd_urdf}[args.command](args)
+    except PaddlecatchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def _resolve_scenario(args):
+    from paddlecatch.scenario_file import ScenarioSpec, load_scenario_file
+    from paddlecatch.exceptions import ScenarioError
+
+    if args.scenario_file is not None:
+        if args.scenario is not None:
+            raise ScenarioError("scenario", "give a scenario name or --scenario-file, not both")
+        if args.seed is not None:
+            raise ScenarioError("--seed", "applies to the random scenario only")
+        return load_scenario_file(args.scenario_file)
+    name = args.scenario or "drop-down"
+    if args.seed is not None and name != RANDOM:
+        raise ScenarioError("--seed", f"applies to the random scenario only, not {name!r}")
+    return ScenarioSpec(get_scenario(name, args.seed))
+
+
+def cmd_run(args) -> int:
+    from paddlecatch.configure import build_system
+    from paddlecatch.episode import run_episode
+    from paddlecatch.outcome import summarize
+    from paddlecatch.recording import save_episode
+    from paddlecatch.report import format_summary
+
+    spec = _resolve_scenario(args)
+    system = build_system(args.robot, args.slowdown, args.after, spec.overrides)
+    scenario = spec.scenario
+    default_name = scenario.name if scenario.seed is None else f"random-{scenario.seed}"
+    out = args.out or Path("runs") / default_name
+    episode = run_episode(system, scenario)
+    summary = summarize(episode)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".paddlecatch-", dir=out.parent) as tmp:
+        files = save_episode(episode, summary, tmp)
+        if not args.no_plots:
+            files += _plots(tmp, episode, summary)
+        out.mkdir(parents=True, exist_ok=True)
+        for f in files:
+            shutil.move(str(f), out / Path(f).name)
+    print(format_summary(summary, out))
+    return EXIT_OK
+
+
+def _plots(folder, episode, summary) -> list[Path]:
+    from paddlecatch.recording import episode_arrays
+    from paddlecatch.viz.plots import plot_episode
+
+    return plot_episode(episode_arrays(episode), folder, summary["first_contact_t"])
+
+
+def cmd_scenarios(args) -> int:
+    print(f"{'name':<12} {'p_world [m]':<28} {'v_world [m/s]':<28} description")
+    for sc in NAMED_SCENARIOS.values():
+        p = "(" + ", ".join(f"{x:+.3f}" for x in sc.p_world) + ")"
+        v = "(" + ", ".join(f"{x:+.3f}" for x in sc.v_world) + ")"
+        print(f"{sc.name:<12} {p:<28} {v:<28} {sc.description}")
+    ex = get_scenario(RANDOM, 0)
+    print(f"{RANDOM:<12} {'--seed N picks one':<28} {'':<28} human-like throws released "
+          "1.5-4 m away at 0.5-2 m height, always crossing the workspace")
+    p = ", ".join(f"{x:+.3f}" for x in ex.p_world)
+    v = ", ".join(f"{x:+.3f}" for x in ex.v_world)
+    print(f"{'':<12} e.g. seed 0: p_world ({p}), v_world ({v})")
+    return EXIT_OK
+
+
+def cmd_eval(args) -> int:
+    from paddlecatch.configure import build_system
+    from paddlecatch.evaluate import evaluate, format_report, write_report
+
+    build_system(args.robot, args.slowdown)  # validate before starting workers
+    report = evaluate(args.n, args.seed, args.jobs, args.robot, args.slowdown, progress=True)
+    path = write_report(report, args.out)
+    print(format_report(report))
+    print(f"report: {path}")
+    return EXIT_OK
+
+
+def cmd_urdf(args) -> int:
+    from paddlecatch.robot.urdf import write_urdf
+
+    path = write_urdf(args.out, mesh_paths=args.mesh_paths)
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,44 @@
+"""Build a :class:`CatchSystem` from a profile name and parameter overrides."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from paddlecatch.ball.params import PhysicsConfig
+from paddlecatch.control.config import ControllerConfig
+from paddlecatch.planning.system import CatchSystem
+from paddlecatch.robot.model import RobotModel
+from paddlecatch.robot.paddle import PaddleGeometry
+from paddlecatch.robot.profiles import get_profile
+
+
+def build_system(
+    robot: str = "ideal",
+    slowdown: float | None = None,
+    after: str | None = None,
+    overrides: dict[str, dict] | None = None,
+) -> CatchSystem:
+    """A catch system for profile ``robot`` with optional overrides.
+
+    Args:
+        robot: profile name (see :mod:`paddlecatch.robot.profiles`).
+        slowdown: T_s [s], or None for the planner's choice.
+        after: behaviour after rest (hold, drop, roll, toss), or None for hold.
+        overrides: {"physics": {...}, "controller": {...}, "paddle": {...}}
+            field values (e.g. from a scenario file); command-line values win.
+
+    Raises:
+        ConfigError: naming the field and its valid range.
+    """
+    overrides = overrides or {}
+    profile = get_profile(robot)
+    physics = PhysicsConfig(**overrides.get("physics", {}))
+    ctrl_fields = dict(overrides.get("controller", {}))
+    if slowdown is not None:
+        ctrl_fields["slowdown"] = slowdown
+    if after is not None:
+        ctrl_fields["after"] = after
+    controller = dataclasses.replace(ControllerConfig(), **ctrl_fields)
+    paddle = PaddleGeometry(**overrides.get("paddle", {}))
+    return CatchSystem(robot=RobotModel(paddle=paddle), physics=physics,
+                       controller=controller, profile=profile)

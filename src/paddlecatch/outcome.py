@@ -1,0 +1,144 @@
+"""What happened in an episode: outcome, reason and the figures of merit. No file I/O.
+
+Outcomes:
+
+* ``unreachable``: stage 0 found no intercept (the reason says which check failed);
+* ``missed``: a plan existed but the ball never touched the paddle;
+* ``caught``: after first contact the ball never leaves the paddle for more than
+  20 ms, never touches the ground, and at the end of the recording - which runs
+  at least 0.5 s past the moment the arm stops - it is at rest relative to the
+  paddle (< 2 cm/s);
+* ``released``: with ``after`` = drop / roll / toss, the ball was brought to rest
+  on the paddle and then let go as asked;
+* ``dropped``: anything else after a first contact (the reason says what).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from paddlecatch.ball.physics import ContactEvent
+from paddlecatch.episode import Episode
+from paddlecatch.robot.limits import motion_limit_usage
+
+FORMAT_VERSION = 1
+MAX_SEPARATION = 0.020  # s
+REST_SPEED = 0.02  # m/s
+MIN_RECORD_AFTER_STOP = 0.5  # s
+
+
+def first_contact_index(ep: Episode) -> int | None:
+    """Row of the first touch (gap <= 0 before projection), or None."""
+    rows = np.flatnonzero(ep.paddle_gap <= 0.0)
+    return int(rows[0]) if len(rows) else None
+
+
+def contact_runs(contact: np.ndarray, dt: float) -> list[tuple[int, int]]:
+    """(start, end) rows of contact runs, merging gaps up to MAX_SEPARATION."""
+    rows = np.flatnonzero(contact)
+    if not len(rows):
+        return []
+    gap = int(round(MAX_SEPARATION / dt))
+    runs, start, last = [], rows[0], rows[0]
+    for r in rows[1:]:
+        if r - last > gap + 1:
+            runs.append((int(start), int(last)))
+            start = r
+        last = r
+    runs.append((int(start), int(last)))
+    return runs
+
+
+def relative_speed_at_end(ep: Episode) -> float:
+    """Ball speed relative to the paddle surface under it at the last row [m/s]."""
+    return float(np.linalg.norm(ep.ball_vel[-1] - ep.tip_vel[-1]))
+
+
+def rest_time(ep: Episode, start: int) -> float | None:
+    """First time after row ``start`` from which the ball's speed stays below 2 cm/s."""
+    fast = np.flatnonzero(np.linalg.norm(ep.ball_vel[start:], axis=1) >= REST_SPEED)
+    if not len(fast):
+        return float(ep.t[start])
+    row = start + fast[-1] + 1
+    return float(ep.t[row]) if row < len(ep.t) else None
+
+
+def classify(ep: Episode) -> tuple[str, str, dict]:
+    """(outcome, reason, details) of an episode."""
+    dt = ep.system.physics.dt
+    if ep.plan.plan is None:
+        return "unreachable", ep.plan.reason, {}
+    first = first_contact_index(ep)
+    if first is None:
+        return "missed", "the ball never touched the paddle", {}
+    runs = contact_runs(ep.contact, dt)
+    runs = [r for r in runs if r[1] >= first]
+    ground_after = np.flatnonzero(ep.ground_event[first:] != ContactEvent.NONE)
+    details = {"contacts": len(runs)}
+    after = ep.system.controller.after
+    if len(ground_after):
+        t_ground = float(ep.t[first + ground_after[0]])
+        if after != "hold" and ep.arm_stopped_t is not None and t_ground > ep.arm_stopped_t:
+            return "released", f"the ball was let go ({after}) and landed at t = {t_ground:.3f} s", details
+        return "dropped", f"the ball touched the ground at t = {t_ground:.3f} s", details
+    if len(runs) > 1:
+        t_sep = float(ep.t[runs[0][1]])
+        return "dropped", f"the ball left the paddle for more than 20 ms at t = {t_sep:.3f} s", details
+    if ep.frozen_t is not None:
+        return "dropped", f"the ball left the workspace; the arm froze at t = {ep.frozen_t:.3f} s", details
+    if not ep.contact[-1]:
+        if after != "hold":
+            return "released", f"the ball was let go ({after})", details
+        return "dropped", "the ball is not on the paddle at the end of the recording", details
+    speed = relative_speed_at_end(ep)
+    if speed >= REST_SPEED:
+        return "dropped", f"the ball still moves at {speed:.3f} m/s relative to the paddle", details
+    if ep.arm_stopped_t is None or ep.t[-1] - ep.arm_stopped_t < MIN_RECORD_AFTER_STOP - 1e-9:
+        return "dropped", "the arm did not stop in time to hold the ball for 0.5 s", details
+    return "caught", "", details
+
+
+def summarize(ep: Episode) -> dict:
+    """The ``summary.json`` contents of an episode (format version 1)."""
+    system = ep.system
+    plan = ep.plan.plan
+    outcome, reason, details = classify(ep)
+    first = first_contact_index(ep)
+    mismatch = offset = None
+    if first is not None:
+        u = ep.contact_velocity[first]
+        n = ep.tip_rot[first, :, 2]
+        mismatch = {"normal": float(abs(u @ n)), "total": float(np.linalg.norm(u))}
+        offset = float(ep.contact_offset[first])
+    usage = motion_limit_usage(ep.q, system.physics.dt, system.profile.limits)
+    return {
+        "format_version": FORMAT_VERSION,
+        "scenario": ep.scenario.name,
+        "seed": ep.scenario.seed,
+        "initial_state": {"p_world": list(ep.scenario.p_world), "v_world": list(ep.scenario.v_world)},
+        "robot": system.profile.name,
+        "ball_radius": system.physics.ball_radius,
+        "paddle_radius": system.robot.paddle.radius,
+        "paddle_thickness": system.robot.paddle.thickness,
+        "stickiness": system.physics.stickiness,
+        "slowdown": plan.slowdown if plan else system.controller.slowdown,
+        "slowdown_requested": system.controller.slowdown,
+        "after": system.controller.after,
+        "drag": system.physics.drag,
+        "outcome": outcome,
+        "reason": reason,
+        "intercept": plan.as_dict() if plan else None,
+        "first_contact_t": float(ep.t[first]) if first is not None else None,
+        "rest_t": rest_time(ep, first) if first is not None and outcome == "caught" else None,
+        "arm_stopped_t": ep.arm_stopped_t,
+        "frozen_t": ep.frozen_t,
+        "contact_velocity_mismatch": mismatch,
+        "contact_offset": offset,
+        "bounces": int(np.sum(ep.paddle_event == ContactEvent.BOUNCE)),
+        "ground_bounces": int(np.sum(ep.ground_event == ContactEvent.BOUNCE)),
+        "contacts": details.get("contacts", 0),
+        "planning_ms": ep.plan.planning_ms,
+        "planner_counts": ep.plan.counts,
+        "duration": float(ep.t[-1]),
+        "limits": {kind: u.as_dict() for kind, u in usage.items()},
+    }

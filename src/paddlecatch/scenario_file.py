@@ -1,0 +1,164 @@
+"""Scenario files (TOML): a ball's initial state and optional parameters, validated.
+
+Example::
+
+    name = "my-throw"                # optional
+    description = "a lob from +x"    # optional
+
+    [ball]
+    p_world = [1.8, 0.3, 1.2]        # initial centre [m], world frame, z up
+    v_world = [-4.0, -0.5, 1.5]      # initial velocity [m/s]
+
+    [physics]                        # optional
+    stickiness = 0.1                 # [m/s]
+    drag = false
+
+    [controller]                     # optional
+    slowdown = 0.35                  # [s]
+    after = "hold"                   # hold | drop | roll | toss
+
+    [paddle]                         # optional
+    restitution = 0.7
+
+Every error names the field and its valid range (:class:`ScenarioError`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from paddlecatch.ball.scenarios import Scenario
+from paddlecatch.exceptions import ScenarioError
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+MAX_POSITION = 50.0  # m
+MAX_SPEED = 50.0  # m/s
+
+# table -> key -> (type, low, high, description)
+OPTIONAL_TABLES: dict[str, dict[str, tuple[type, float | None, float | None]]] = {
+    "physics": {
+        "stickiness": (float, 0.0, 5.0),
+        "drag": (bool, None, None),
+        "drag_coefficient": (float, 0.0, 2.0),
+        "ground_restitution": (float, 0.0, 1.0),
+        "ground_friction": (float, 0.0, 2.0),
+        "ball_radius": (float, 0.005, 0.2),
+        "ball_mass": (float, 0.001, 1.0),
+        "gravity": (float, 0.0, 30.0),
+    },
+    "controller": {
+        "slowdown": (float, 0.05, 5.0),
+        "after": (str, None, None),
+    },
+    "paddle": {
+        "restitution": (float, 0.0, 1.0),
+        "friction": (float, 0.0, 2.0),
+    },
+}
+TOP_KEYS = ("name", "description", "ball", *OPTIONAL_TABLES)
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """A parsed scenario file: the scenario and its parameter overrides.
+
+    Attributes:
+        scenario: the ball's initial state.
+        overrides: {"physics": {...}, "controller": {...}, "paddle": {...}}.
+    """
+
+    scenario: Scenario
+    overrides: dict[str, dict] = field(default_factory=dict)
+
+
+def _vector(table: dict, key: str, limit: float, unit: str) -> tuple[float, float, float]:
+    name = f"ball.{key}"
+    valid = f"three finite numbers [{unit}], each |x| <= {limit}"
+    if key not in table:
+        raise ScenarioError(name, "missing", valid)
+    value = table[key]
+    if not isinstance(value, list) or len(value) != 3:
+        raise ScenarioError(name, f"got {value!r}", valid)
+    out = []
+    for x in value:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise ScenarioError(name, f"got {value!r}", valid)
+        if abs(x) > limit:
+            raise ScenarioError(name, f"got {value!r}", valid)
+        out.append(float(x))
+    return tuple(out)  # type: ignore[return-value]
+
+
+def _check_keys(where: str, table: dict, valid: tuple[str, ...] | list[str]) -> None:
+    for key in table:
+        if key not in valid:
+            name = f"{where}.{key}" if where else key
+            raise ScenarioError(name, "unknown field", ", ".join(valid))
+
+
+def _option(table_name: str, key: str, value):
+    kind, low, high = OPTIONAL_TABLES[table_name][key]
+    name = f"{table_name}.{key}"
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(name, f"got {value!r}", "true or false")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ScenarioError(name, f"got {value!r}", "a string")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(name, f"got {value!r}", f"a number in [{low}, {high}]")
+    if not low <= value <= high:
+        raise ScenarioError(name, f"got {value!r}", f"a number in [{low}, {high}]")
+    return float(value)
+
+
+def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
+    """Parse and validate scenario TOML text."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, f"not valid TOML: {exc}") from None
+    _check_keys("", doc, TOP_KEYS)
+    ball = doc.get("ball")
+    if not isinstance(ball, dict):
+        raise ScenarioError("ball", "missing table [ball]", "a table with p_world and v_world")
+    _check_keys("ball", ball, ("p_world", "v_world"))
+    p = _vector(ball, "p_world", MAX_POSITION, "m")
+    v = _vector(ball, "v_world", MAX_SPEED, "m/s")
+    overrides: dict[str, dict] = {}
+    for table_name, keys in OPTIONAL_TABLES.items():
+        table = doc.get(table_name, {})
+        if not isinstance(table, dict):
+            raise ScenarioError(table_name, f"got {table!r}", "a table")
+        _check_keys(table_name, table, list(keys))
+        overrides[table_name] = {k: _option(table_name, k, val) for k, val in table.items()}
+    radius = overrides["physics"].get("ball_radius", 0.0335)
+    if p[2] < radius:
+        raise ScenarioError("ball.p_world", f"z = {p[2]} is below the ground",
+                            f"z >= the ball radius, {radius} m")
+    name = doc.get("name", Path(source).stem)
+    description = doc.get("description", f"from {source}")
+    for key, value in (("name", name), ("description", description)):
+        if not isinstance(value, str):
+            raise ScenarioError(key, f"got {value!r}", "a string")
+    return ScenarioSpec(Scenario(name, description, p, v), overrides)
+
+
+def load_scenario_file(path: str | Path) -> ScenarioSpec:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError("--scenario-file", f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError("--scenario-file", f"{path} is not a UTF-8 text file") from None
+    return parse_scenario(text, str(path))
