@@ -142,6 +142,7 @@ class Catcher:
         ref = decelerate_reference(
             p_ball, v_ball, ball_ref, self.targets.ball_ref.n_c, self._n_prev,
             self.physics.g_world, self.standoff, dt, ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor,
+            ctrl.feedback_weight(t - self.targets.t_c), ctrl.max_normal_rate,
         )
         self._n_prev = ref.n_d
         if self.phase == Phase.LEVEL_AND_HOLD and self.stop_started_t is None:

@@ -22,6 +22,10 @@ class ControllerConfig:
         ball_kd: stage-2 feedback on the ball's velocity error [1/s].
         force_floor: below this needed force per unit mass the normal is held
             near the planned contact normal [m/s^2].
+        feedback_ramp: the ball feedback fades in over this time after
+            contact, while the planned force (along the contact normal) is
+            still small, so feedback cannot swing the normal [s].
+        max_normal_rate: the stage-2 normal command turns at most this fast [rad/s].
         slowdown: slowdown time T_s [s]; ``None`` lets the planner choose the
             longest of ``slowdown_choices`` whose stopping path stays in the
             workspace and above the ground.
@@ -45,6 +49,8 @@ class ControllerConfig:
     ball_kp: float = 100.0
     ball_kd: float = 20.0
     force_floor: float = 1.0
+    feedback_ramp: float = 0.05
+    max_normal_rate: float = 30.0
     slowdown: float | None = None
     slowdown_choices: tuple[float, ...] = (0.8, 0.65, 0.5, 0.4, 0.33, 0.27, 0.22, 0.18, 0.15)
     after: str = "hold"
@@ -68,6 +74,11 @@ class ControllerConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and 0.0 <= value <= 1e4):
                 raise ConfigError(f"controller.{name}", f"got {value!r}", "[0, 1e4]")
+
+    def feedback_weight(self, tau: np.ndarray | float) -> np.ndarray:
+        """Weight in [0, 1] of the ball feedback ``tau`` [s] after contact."""
+        s = np.clip(np.asarray(tau, dtype=float) / max(self.feedback_ramp, 1e-9), 0.0, 1.0)
+        return s**3 * (10 - 15 * s + 6 * s**2)
 
     @property
     def slowdowns(self) -> tuple[float, ...]:

@@ -167,6 +167,18 @@ def contact_normal(v_c: np.ndarray, a_c: np.ndarray, slowdown: np.ndarray) -> np
     return np.where(np.linalg.norm(d, axis=-1, keepdims=True) > 1e-6, normalize(d), up)
 
 
+def slew_limit(n_prev: np.ndarray, n_target: np.ndarray, max_angle: float) -> np.ndarray:
+    """Turn unit vectors ``n_prev`` toward ``n_target`` by at most ``max_angle`` [rad]."""
+    cos = np.clip(np.sum(n_prev * n_target, axis=-1), -1.0, 1.0)
+    angle = np.arccos(cos)
+    over = angle > max_angle
+    if not over.any():
+        return n_target
+    axis = normalize(n_target - cos[:, None] * n_prev)  # in-plane direction toward the target
+    limited = n_prev * np.cos(max_angle) + axis * np.sin(max_angle)
+    return np.where(over[:, None], limited, n_target)
+
+
 def decelerate_reference(
     p_ball: np.ndarray,
     v_ball: np.ndarray,
@@ -179,6 +191,8 @@ def decelerate_reference(
     k_bp: float,
     k_bd: float,
     f_min: float,
+    feedback_weight: float | np.ndarray = 1.0,
+    max_normal_rate: float = np.inf,
 ) -> TipReference:
     """Stage-2 tip reference from the ball's state (see the module docstring).
 
@@ -188,12 +202,17 @@ def decelerate_reference(
         n_c: (B, 3) planned contact normal; n_prev: (B, 3) last normal command.
         g_world: (3,) gravity [m/s^2]; standoff: c [m]; dt: step [s].
         k_bp [1/s^2], k_bd [1/s]: ball feedback gains; f_min: [m/s^2].
+        feedback_weight: (B,) or scalar in [0, 1] scaling the feedback (ramped
+            in after contact, when the planned force is still small).
+        max_normal_rate: the normal command turns at most this fast [rad/s].
     """
     p_ref, v_ref, a_ref = ball_ref
-    a_cmd = a_ref + k_bp * (p_ref - p_ball) + k_bd * (v_ref - v_ball)
+    w = np.reshape(feedback_weight, (-1, 1))
+    a_cmd = a_ref + w * (k_bp * (p_ref - p_ball) + k_bd * (v_ref - v_ball))
     f = a_cmd - g_world
     f_norm = np.linalg.norm(f, axis=-1, keepdims=True)
-    n_d = normalize(f + np.maximum(0.0, f_min - f_norm) * n_c)
+    n_target = normalize(f + np.maximum(0.0, f_min - f_norm) * n_c)
+    n_d = slew_limit(n_prev, n_target, max_normal_rate * dt)
     n_dot = (n_d - n_prev) / dt
     p_d = p_ball - standoff * n_d
     v_d = v_ball + a_cmd * dt - standoff * n_dot

@@ -39,8 +39,8 @@ class SolverGains:
             Jacobian's singular values [-].
     """
 
-    k_position: float = 200.0
-    k_normal: float = 200.0
+    k_position: float = 500.0
+    k_normal: float = 500.0
     k_null: float = 2.0
     damping: float = 0.01
 

@@ -128,6 +128,18 @@ def make_candidates(system: CatchSystem, path: np.ndarray, t_path0: float, t_now
     return CandidateSet(cands, len(path), int(mask.sum()), int((~keep).sum()))
 
 
+def start_times(
+    system: CatchSystem, cands: Candidates, t_now: float, p0_tip: np.ndarray
+) -> np.ndarray:
+    """(B,) start of stage 1 for each candidate [s]: k D / |v_c| before the
+    intercept (at least ``min_approach_time``), but not before ``t_now``."""
+    cfg = system.planner
+    travel = np.linalg.norm(cands.p_tip - p0_tip, axis=1)
+    speed = np.maximum(np.linalg.norm(cands.v_ball, axis=1), 1e-3)
+    duration = np.maximum(cfg.approach_time_factor * travel / speed, cfg.min_approach_time)
+    return np.maximum(cands.t_c - duration, t_now)
+
+
 def references(
     system: CatchSystem, cands: Candidates, t0: float, p0_tip: np.ndarray, n0: np.ndarray
 ) -> tuple[InterceptSpline, BallStopReference]:
@@ -139,7 +151,7 @@ def references(
     """
     B = len(cands)
     spline = InterceptSpline.build(
-        np.full(B, t0), cands.t_c, np.broadcast_to(p0_tip, (B, 3)), cands.p_tip,
+        start_times(system, cands, t0, p0_tip), cands.t_c, np.broadcast_to(p0_tip, (B, 3)), cands.p_tip,
         cands.v_ball, cands.a_ball, stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown),
         cands.face[:, None] * n0, cands.n_c,
     )

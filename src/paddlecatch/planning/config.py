@@ -29,6 +29,14 @@ class PlannerConfig:
         contact_velocity_error: tip velocity error allowed at the intercept [m/s].
         contact_normal_error: normal error allowed at the intercept [rad].
         min_disc_clearance: lowest point of the disc above the ground [m].
+        approach_time_factor: stage 1 lasts k D / |v_c| (D the tip's travel,
+            v_c the ball's velocity at the intercept), which a spline from
+            rest covers without swinging backward (k ~ 2-2.5); the arm waits
+            until then. Capped by the time available [-].
+        min_approach_time: shortest stage 1 [s].
+        normal_speed_margin: in stage 2 the tip's realised normal velocity may
+            differ from the commanded one by at most this fraction of the
+            stickiness, or the ball would bounce off [-].
     """
 
     workspace_radius: float = 0.855
@@ -43,6 +51,9 @@ class PlannerConfig:
     contact_velocity_error: float = 0.02
     contact_normal_error: float = np.deg2rad(2.0)
     min_disc_clearance: float = 0.01
+    normal_speed_margin: float = 0.5
+    approach_time_factor: float = 2.5
+    min_approach_time: float = 0.15
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

@@ -99,6 +99,8 @@ def accept(system: CatchSystem, result: RolloutResult) -> dict[str, np.ndarray]:
         & (result.contact_velocity_error <= cfg.contact_velocity_error)
         & (result.contact_normal_error <= cfg.contact_normal_error),
         "disc_above_ground": result.min_disc_height >= cfg.min_disc_clearance,
+        "keeps_ball_on_paddle": result.max_normal_speed_error
+        <= cfg.normal_speed_margin * system.physics.stickiness,
     }
 
 
@@ -111,6 +113,8 @@ def _reason(counts: dict[str, int]) -> str:
         ("tracks_whole_path", "the arm cannot track the path to any intercept (singular or too fast)"),
         ("meets_ball", "the arm cannot meet the ball with its velocity at any intercept"),
         ("disc_above_ground", "every intercept drives the paddle into the ground"),
+        ("keeps_ball_on_paddle",
+         "the arm cannot follow the decelerating ball closely enough to keep it on the paddle"),
     ):
         if counts.get(check, 0) == 0:
             return text
@@ -157,7 +161,7 @@ def _select(system: CatchSystem, cands: Candidates, q0: np.ndarray, t0: float, r
     best = int(np.argmin(kappa))
     one = np.array([best])
     plan = InterceptPlan(
-        t_start=t0, t_c=float(cands.t_c[best]), p_ball=cands.p_ball[best].copy(),
+        t_start=float(spline.t0[best]), t_c=float(cands.t_c[best]), p_ball=cands.p_ball[best].copy(),
         v_ball=cands.v_ball[best].copy(), a_ball=cands.a_ball[best].copy(),
         p_tip=cands.p_tip[best].copy(), n_c=cands.n_c[best].copy(),
         face=int(cands.face[best]), slowdown=float(cands.slowdown[best]),

@@ -37,6 +37,9 @@ class RolloutResult(NamedTuple):
         J_task_contact: (B, 5, 7) task Jacobian at t_c.
         min_disc_height: lowest point of the disc over the motion [m].
         max_joint_speed: (B, 7) peak |dq| per joint [rad/s].
+        max_normal_speed_error: stage 2's worst error of the tip's realised
+            normal velocity against the commanded one [m/s]: the paddle must
+            not hit (or leave) the ball faster than the stickiness allows.
     """
 
     max_position_error: np.ndarray
@@ -48,6 +51,7 @@ class RolloutResult(NamedTuple):
     J_task_contact: np.ndarray
     min_disc_height: np.ndarray
     max_joint_speed: np.ndarray
+    max_normal_speed_error: np.ndarray
 
 
 def _where(mask: np.ndarray, a: TipReference, b: TipReference) -> TipReference:
@@ -80,10 +84,12 @@ def rollout(
     n_prev = ball_ref.n_c.copy()
     out = RolloutResult(
         np.zeros(B), np.zeros(B), np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf),
-        np.tile(q0, (B, 1)), np.zeros((B, 5, 7)), np.full(B, np.inf), np.zeros((B, 7)),
+        np.tile(q0, (B, 1)), np.zeros((B, 5, 7)), np.full(B, np.inf), np.zeros((B, 7)), np.zeros(B),
     )
+    v_cmd_prev = np.zeros((B, 3))
     radius = system.robot.paddle.radius
     p_prev = np.zeros((B, 3))
+    n_prev_cmd = np.zeros((B, 3))
     spline_v_c = spline.at(spline.t_c).v_d
     for k in range(int(k_end.max()) + 1):
         rows = np.flatnonzero(k_end >= k)
@@ -97,6 +103,7 @@ def rollout(
         ref2 = decelerate_reference(
             p_ref, v_ref, (p_ref, v_ref, a_ref), sub_ball.n_c, n_prev[rows], g,
             system.standoff, dt, ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor,
+            ctrl.feedback_weight(t - sub_ball.t_c), ctrl.max_normal_rate,
         )
         ref = _where(stage1, ref1, ref2)
         n_prev[rows] = np.where(stage1[:, None], n_prev[rows], ref2.n_d)
@@ -120,5 +127,14 @@ def rollout(
             out.q_contact[c] = q[c]
             out.J_task_contact[c] = res.J_task[at_contact]
         q[rows] = q[rows] + dt * res.dq
+        # realised vs commanded normal velocity of the tick that just ended
+        in_stage2 = k > k_contact[rows]
+        v_real = (arm.p_world_tip - p_prev[rows]) / dt
+        err_n = np.abs(np.sum((v_real - v_cmd_prev[rows]) * n_prev_cmd[rows], axis=1))
+        out.max_normal_speed_error[rows] = np.where(
+            in_stage2, np.maximum(out.max_normal_speed_error[rows], err_n),
+            out.max_normal_speed_error[rows])
+        v_cmd_prev[rows] = ref.v_d
+        n_prev_cmd[rows] = ref.n_d
         p_prev[rows] = arm.p_world_tip
     return out
