@@ -83,16 +83,16 @@ class DevTools:
 
 
 class Browser:
-    """Headless Chromium with remote debugging and every non-local request refused."""
+    """Headless Chromium with remote debugging; by default every non-file request fails."""
 
-    def __init__(self, executable: str, profile_dir: Path) -> None:
+    def __init__(self, executable: str, profile_dir: Path, block_network: bool = True) -> None:
+        offline = ["--host-resolver-rules=MAP * ~NOTFOUND", "--proxy-server=http://127.0.0.1:9"]
         args = [
             executable, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
             "--no-first-run", "--disable-background-networking", "--disable-component-update",
             "--disable-sync", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
             f"--user-data-dir={profile_dir}", "--remote-debugging-port=0",
-            "--host-resolver-rules=MAP * ~NOTFOUND", "--proxy-server=http://127.0.0.1:9",
-            f"--window-size={WIDTH},{HEIGHT}", "about:blank",
+            *(offline if block_network else []), f"--window-size={WIDTH},{HEIGHT}", "about:blank",
         ]
         self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         port_file = profile_dir / "DevToolsActivePort"

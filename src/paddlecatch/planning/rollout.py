@@ -138,3 +138,21 @@ def rollout(
         n_prev_cmd[rows] = ref.n_d
         p_prev[rows] = arm.p_world_tip
     return out
+
+
+def rollout_each(
+    system: CatchSystem,
+    q0: np.ndarray,
+    t0: float,
+    face: np.ndarray,
+    spline: InterceptSpline,
+    ball_ref: BallStopReference,
+) -> RolloutResult:
+    """The same rollouts one candidate at a time: the per-candidate loop that
+    :func:`rollout` batches (kept as the reference for tests and benchmarks)."""
+    parts = []
+    for b in range(len(face)):
+        one = np.array([b])
+        parts.append(rollout(system, q0, t0, face[one], InterceptSpline(*(x[one] for x in spline)),
+                             BallStopReference(*(x[one] for x in ball_ref))))
+    return RolloutResult(*(np.concatenate(field) for field in zip(*parts)))

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from paddlecatch.exceptions import PaddlecatchError
 from paddlecatch.recording import load_episode
 from paddlecatch.robot.paddle import PaddleGeometry
 from paddlecatch.robot.urdf import compose_urdf
@@ -43,6 +44,24 @@ PATH_RGB = (40, 110, 230)         # predicted ball path
 INTERCEPT_RGB = (40, 110, 230)
 NORMAL_RGB = (220, 30, 160)       # face normals (live and planned)
 NORMAL_LENGTH = 0.15              # [m]
+
+
+class MissingDependency(PaddlecatchError, ImportError):
+    """A Python package of the ``viz`` extra is not installed."""
+
+    def __init__(self, package: str) -> None:
+        self.package = package
+        super().__init__(f"{package} is not installed: pip install 'paddlecatch[viz]'")
+
+
+def require_viser():
+    """The ``viser`` module (with ``yourdfpy`` for URDFs), or :class:`MissingDependency`."""
+    try:
+        import viser
+        import yourdfpy  # noqa: F401 - needed by viser.extras.ViserUrdf
+    except ImportError as exc:
+        raise MissingDependency(exc.name or "viser") from exc
+    return viser
 
 
 @dataclass(frozen=True)
@@ -110,7 +129,7 @@ def frame_catch(data: dict[str, np.ndarray], aspect: float = 4 / 3) -> CatchFram
     side /= np.linalg.norm(side)
     fov = np.deg2rad(45.0)
     half = min(fov, 2 * np.arctan(np.tan(fov / 2) * aspect)) / 2
-    distance = 1.05 * radius / np.sin(half)
+    distance = 1.2 * radius / np.sin(half)
     elevation = np.deg2rad(15.0)
     direction = np.array([side[0] * np.cos(elevation), side[1] * np.cos(elevation),
                           np.sin(elevation)])
@@ -126,7 +145,7 @@ def frame_indices(t: np.ndarray, rate_hz: float = FRAME_RATE_HZ) -> np.ndarray:
     return np.unique(np.append(np.clip(rows, 0, len(t) - 1), len(t) - 1))
 
 
-def _paddle(summary: dict) -> PaddleGeometry:
+def paddle_geometry(summary: dict) -> PaddleGeometry:
     """The run's paddle: full geometry when the summary holds it, else radius and thickness."""
     if isinstance(summary.get("paddle"), dict):
         return PaddleGeometry(**summary["paddle"])
@@ -163,7 +182,7 @@ class ReplayScene:
         scene.set_up_direction("+z")
         scene.add_grid("/floor", width=4.0, height=4.0, cell_size=0.1, section_size=0.5,
                        plane_color=(235, 235, 232), plane_opacity=1.0, shadow_opacity=0.2)
-        self.robot = ViserUrdf(server, _load_urdf(_paddle(summary)), root_node_name="/robot")
+        self.robot = ViserUrdf(server, _load_urdf(paddle_geometry(summary)), root_node_name="/robot")
         self.joint_order = _joint_order(self.robot.get_actuated_joint_names())
         r_ball = float(summary["ball_radius"])
         self.ball = scene.add_icosphere("/ball", radius=r_ball, color=BALL_RGB, subdivisions=3)
@@ -246,8 +265,7 @@ def _load_urdf(paddle: PaddleGeometry):
 
 def quiet_server(port: int = 0, host: str = "127.0.0.1"):
     """A viser server on ``host`` (an OS-chosen free port by default), without its banner."""
-    import viser
-
+    viser = require_viser()
     with contextlib.redirect_stdout(io.StringIO()):
         return viser.ViserServer(host=host, port=port, verbose=False)
 

@@ -1,0 +1,52 @@
+"""The report's three demos are caught, softly, and stay caught."""
+
+import numpy as np
+import pytest
+
+from paddlecatch.ball.scenarios import get_scenario
+from paddlecatch.episode import run_episode
+from paddlecatch.outcome import first_contact_index, summarize
+
+
+@pytest.fixture(scope="module", params=["drop-down", "side", "other-side"])
+def demo(request, system):
+    episode = run_episode(system, get_scenario(request.param))
+    return episode, summarize(episode)
+
+
+def test_demo_is_caught(demo):
+    _, s = demo
+    assert s["outcome"] == "caught", s["reason"]
+    assert s["bounces"] == 0
+    assert s["contacts"] == 1
+
+
+def test_soft_contact_at_the_paddle_centre(demo):
+    _, s = demo
+    assert s["contact_velocity_mismatch"]["total"] <= 0.05
+    assert s["contact_offset"] <= 0.01
+
+
+def test_ball_on_level_paddle_half_a_second_after_the_arm_stops(demo, system):
+    ep, s = demo
+    stop = s["arm_stopped_t"]
+    assert stop is not None and ep.t[-1] >= stop + 0.5
+    after = ep.t >= stop
+    assert ep.contact[after].all()
+    assert np.abs(ep.dq[ep.t > stop + 1e-9]).max() == 0.0  # the arm really stopped
+    tilt = np.degrees(np.arccos(ep.tip_rot[-1, 2, 2]))
+    assert tilt < 0.1
+    rel = np.linalg.norm(ep.ball_vel[after] - ep.tip_vel[after], axis=1)
+    assert rel.max() < 0.02
+
+
+def test_velocity_matched_at_first_contact(demo):
+    ep, _ = demo
+    i = first_contact_index(ep)
+    assert np.linalg.norm(ep.ball_vel[i - 1] - ep.tip_vel[i]) < 0.06
+    assert ep.phase[i] in (1, 2)
+
+
+def test_ball_never_penetrates_the_paddle_or_ground(demo, system):
+    ep, _ = demo
+    assert np.all(ep.ball_pos[:, 2] >= system.physics.ball_radius - 1e-12)
