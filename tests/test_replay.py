@@ -1,4 +1,4 @@
-"""replay.html in headless Chromium, network blocked: the robot is drawn and scrubbing changes the picture.
+"""replay.html in headless Chromium, network blocked: robot drawn, scrubbing changes the picture.
 
 The browser is driven over the Chrome DevTools protocol (a websocket, with the
 ``websockets`` package viser depends on). Needs Debian's ``chromium``; on a CPU
@@ -127,13 +127,16 @@ def open_replay(page: DevTools, html: Path, t: float) -> None:
               deviceScaleFactor=1, mobile=False)
     page.call("Page.navigate", url=f"{html.resolve().as_uri()}#t={t}")
     page.wait_for(f"window.paddlecatchReplay && window.paddlecatchReplay.seekedTo === {t}")
+    # Close viser's "software WebGL" notice: it would cover part of the picture.
+    page.evaluate("document.querySelectorAll('.mantine-Notification-closeButton')"
+                  ".forEach(b => b.click()); true")
 
 
 def settle(page: DevTools, frames: int = 30) -> None:
     """Let the renderer draw ``frames`` animation frames."""
     page.evaluate(
-        "new Promise(r => { let n = %d; (function f() { --n > 0 ? requestAnimationFrame(f) "
-        ": r(true); })(); })" % frames)
+        f"new Promise(r => {{ let n = {frames}; (function f() {{ --n > 0 ? "
+        "requestAnimationFrame(f) : r(true); })(); })")
 
 
 def seek(page: DevTools, t: float) -> None:
@@ -142,8 +145,20 @@ def seek(page: DevTools, t: float) -> None:
     settle(page)
 
 
-def project(camera: dict, p_world: np.ndarray, width: int, height: int) -> tuple[int, int]:
-    """Pixel (column, row) of world point ``p_world`` for a look-at camera, z up."""
+def canvas_rect(page: DevTools) -> tuple[float, float, float, float]:
+    """(left, top, width, height) of the 3-D view's canvas [CSS px] (the largest canvas)."""
+    return tuple(page.evaluate(
+        "(() => { const r = [...document.querySelectorAll('canvas')]"
+        ".map(c => c.getBoundingClientRect()).sort((a, b) => b.width * b.height - a.width "
+        "* a.height)[0]; return [r.left, r.top, r.width, r.height]; })()"))
+
+
+def project(camera: dict, p_world: np.ndarray, rect: tuple) -> tuple[int, int]:
+    """Pixel (column, row) of world point ``p_world`` for a look-at camera, z up.
+
+    ``rect``: (left, top, width, height) of the canvas [px]; ``camera["fov"]`` is vertical.
+    """
+    left, top, width, height = rect
     eye, target = np.asarray(camera["position"]), np.asarray(camera["look_at"])
     forward = (target - eye) / np.linalg.norm(target - eye)
     right = np.cross(forward, [0.0, 0.0, 1.0])
@@ -152,7 +167,8 @@ def project(camera: dict, p_world: np.ndarray, width: int, height: int) -> tuple
     d = np.asarray(p_world) - eye
     x, y, z = d @ right, d @ up, d @ forward
     f = 0.5 * height / np.tan(0.5 * camera["fov"])
-    return int(round(0.5 * width + f * x / z)), int(round(0.5 * height - f * y / z))
+    return (round(float(left + 0.5 * width + f * x / z)),
+            round(float(top + 0.5 * height - f * y / z)))
 
 
 def non_local_requests(page: DevTools) -> list[str]:
@@ -169,7 +185,6 @@ def run_dir(tmp_path_factory) -> Path:
     from paddlecatch.outcome import summarize
     from paddlecatch.recording import save_episode
 
-    pytest.importorskip("viser")
     out = tmp_path_factory.mktemp("run")
     system = build_system()
     episode = run_episode(system, get_scenario("drop-down"), max_duration=0.6)
@@ -207,6 +222,7 @@ def test_browser_draws_robot_and_scrubbing_changes_picture(replay, run_dir, tmp_
         settle(page)
         shot_a = page.screenshot()
         camera = page.evaluate("window.paddlecatchReplay.camera")
+        rect = canvas_rect(page)
         seek(page, t_b)
         shot_b = page.screenshot()
         blocked = non_local_requests(page)
@@ -227,16 +243,47 @@ def test_browser_draws_robot_and_scrubbing_changes_picture(replay, run_dir, tmp_
                                       shot_a[:8, -8:].reshape(-1, 3)]), axis=0)
     # The robot's column (links 0-3 stand on the base whatever q is) must be drawn.
     for z in (0.1, 0.25):
-        col, row = project(camera, np.array([0.0, 0.0, z]), w, h)
+        col, row = project(camera, np.array([0.0, 0.0, z]), rect)
         assert 5 <= col < w - 5 and 5 <= row < h - 5, "the robot's base is outside the picture"
         patch = shot_a[row - 4:row + 5, col - 4:col + 5].reshape(-1, 3)
         assert np.abs(patch - background).sum(axis=1).mean() > 30, (
             f"nothing drawn at the robot's base (pixel {col}, {row})")
     # The ball (yellow) is drawn where it is at t_a.
     k = int(np.searchsorted(data["t"], t_a))
-    col, row = project(camera, data["ball_pos"][k], w, h)
+    col, row = project(camera, data["ball_pos"][k], rect)
     patch = shot_a[row - 2:row + 3, col - 2:col + 3].reshape(-1, 3).mean(axis=0)
     assert patch[0] > 120 and patch[1] > 120 and patch[2] < 110, f"no ball at {col}, {row}"
+    # The paddle's disc (red) is drawn where the tip is at t_a.
+    col, row = project(camera, data["tip_pos"][k], rect)
+    red = np.median(shot_a[row - 4:row + 5, col - 4:col + 5].reshape(-1, 3), axis=0)
+    assert red[0] > red[1] + 60 and red[0] > red[2] + 60, f"no paddle at {col}, {row}: {red}"
+    # The predicted path (blue) passes where the ball will be later.
+    path = data["predicted_ball_pos"]
+    for p_world in path[[len(path) // 12, len(path) // 8]]:
+        col, row = project(camera, p_world, rect)
+        patch = shot_a[row - 3:row + 4, col - 3:col + 4].reshape(-1, 3)
+        assert (patch[:, 2] > patch[:, 0] + 60).any(), f"no predicted path at {col}, {row}"
     # Scrubbing to t_b moves the robot and the ball: the pictures differ.
     changed = np.abs(shot_a - shot_b).sum(axis=2) > 30
     assert changed.mean() > 0.002, f"only {changed.mean():.4%} of pixels changed"
+
+
+def test_viewer_slider_moves_the_scene(run_dir):
+    from paddlecatch.recording import load_episode
+    from paddlecatch.viz.replay import quiet_server
+    from paddlecatch.viz.viewer import TimelineViewer
+
+    data, _ = load_episode(run_dir)
+    server = quiet_server()
+    try:
+        viewer = TimelineViewer(server, run_dir)
+        for t in (0.0, 0.3):
+            viewer.slider.value = t
+            k = int(np.searchsorted(data["t"], t - 5e-4))
+            assert np.allclose(viewer.scene.ball.position, data["ball_pos"][k], atol=1e-6)
+            assert np.allclose(viewer.scene.tip.position, data["tip_pos"][k], atol=1e-6)
+        viewer.playing.value = True
+        viewer.tick(0.4)  # 0.4 s of wall time at the default 0.25x: 0.1 s of episode time
+        assert viewer.slider.value == pytest.approx(0.4, abs=1e-3)
+    finally:
+        server.stop()

@@ -36,7 +36,7 @@ _MUJOCO_URDF_OPTIONS = (
 def mujoco_urdf(paddle: PaddleGeometry | None = None) -> str:
     """The composed URDF, made loadable by MuJoCo: no DAE visuals, absolute STL paths."""
     xml = compose_urdf(paddle, mesh_paths="absolute")
-    xml = re.sub(r"<visual>.*?</visual>", "", xml, flags=re.S)
+    xml = re.sub(r"<visual>.*?</visual>", "", xml, flags=re.DOTALL)
     return re.sub(r"(<robot [^>]*>)", r"\1" + _MUJOCO_URDF_OPTIONS, xml, count=1)
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import json
 import tempfile
 from dataclasses import dataclass
@@ -55,10 +56,15 @@ class MissingDependency(PaddlecatchError, ImportError):
 
 
 def require_viser():
-    """The ``viser`` module (with ``yourdfpy`` for URDFs), or :class:`MissingDependency`."""
+    """The ``viser`` module, or :class:`MissingDependency`.
+
+    Also checks ``yourdfpy`` (URDF loading for ``viser.extras.ViserUrdf``) and
+    ``collada`` (pycollada: trimesh reads the Panda's DAE meshes with it).
+    """
     try:
+        import collada  # noqa: F401
         import viser
-        import yourdfpy  # noqa: F401 - needed by viser.extras.ViserUrdf
+        import yourdfpy  # noqa: F401
     except ImportError as exc:
         raise MissingDependency(exc.name or "viser") from exc
     return viser
@@ -182,7 +188,8 @@ class ReplayScene:
         scene.set_up_direction("+z")
         scene.add_grid("/floor", width=4.0, height=4.0, cell_size=0.1, section_size=0.5,
                        plane_color=(235, 235, 232), plane_opacity=1.0, shadow_opacity=0.2)
-        self.robot = ViserUrdf(server, _load_urdf(paddle_geometry(summary)), root_node_name="/robot")
+        urdf = _load_urdf(paddle_geometry(summary))
+        self.robot = ViserUrdf(server, urdf, root_node_name="/robot")
         self.joint_order = _joint_order(self.robot.get_actuated_joint_names())
         r_ball = float(summary["ball_radius"])
         self.ball = scene.add_icosphere("/ball", radius=r_ball, color=BALL_RGB, subdivisions=3)
@@ -210,7 +217,7 @@ class ReplayScene:
         if len(path) >= 2:
             path = path[:: max(1, len(path) // 300)]
             scene.add_line_segments("/plan/predicted_path", np.stack([path[:-1], path[1:]], 1),
-                                    PATH_RGB, thickness=0.004)
+                                    PATH_RGB, thickness=0.006)
         p_ball, p_tip, n = (np.asarray(data[k], dtype=float)
                             for k in ("intercept_p", "intercept_tip", "intercept_normal"))
         if np.all(np.isfinite(p_ball)):
@@ -303,7 +310,7 @@ def write_replay(run_dir: str | Path, rate_hz: float = FRAME_RATE_HZ) -> Path:
         set_camera(server, scene.framing)
         scene.show(int(rows[0]))
         serializer = server.get_scene_serializer()
-        for prev, row in zip(rows[:-1], rows[1:]):
+        for prev, row in itertools.pairwise(rows):
             serializer.insert_sleep(float(data["t"][row] - data["t"][prev]))
             scene.show(int(row))
         html = serializer.as_html(dark_mode=False)

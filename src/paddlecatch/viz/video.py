@@ -16,6 +16,7 @@ World = robot base frame, z up, SI units.
 
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
 import sys
@@ -75,7 +76,7 @@ def _probe(backend: str) -> str | None:
     env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
     try:
         run = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
-                             text=True, timeout=120)
+                             text=True, timeout=120, check=False)
     except subprocess.TimeoutExpired:
         return "timed out"
     if run.returncode == 0:
@@ -91,17 +92,40 @@ def select_gl_backend() -> str:
         RenderingUnavailable: when none of them renders.
     """
     requested = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if "mujoco" in sys.modules:
+    already_imported = "mujoco" in sys.modules
+    if already_imported and requested:
         return requested  # the backend was fixed when mujoco was imported
     errors = {}
     for backend in (requested,) if requested else GL_BACKENDS:
         error = _probe(backend)
+        if error is None and already_imported:
+            error = _rebind_offscreen_context(backend)
         if error is None:
             os.environ["MUJOCO_GL"] = backend
             os.environ.setdefault("PYOPENGL_PLATFORM", backend)
             return backend
         errors[backend] = error
     raise RenderingUnavailable(errors)
+
+
+def _rebind_offscreen_context(backend: str) -> str | None:
+    """Point an already imported mujoco (which chose GLFW, needing a display) at ``backend``.
+
+    Possible while PyOpenGL is not yet bound to another platform; returns None
+    on success, else why not.
+    """
+    platform = os.environ.get("PYOPENGL_PLATFORM", "").lower()
+    if "OpenGL" in sys.modules and platform != backend:
+        return f"PyOpenGL is already bound to {platform or 'the default platform'!r}"
+    import importlib
+
+    os.environ["PYOPENGL_PLATFORM"] = backend
+    context = importlib.import_module(f"mujoco.{backend}").GLContext
+    for name in ("mujoco.rendering.classic.gl_context", "mujoco.gl_context"):
+        module = sys.modules.get(name)
+        if module is not None:
+            module.GLContext = context
+    return None
 
 
 def frame_times(t_start: float, t_end: float, fps: float, slow_motion: float) -> np.ndarray:
@@ -155,7 +179,7 @@ class _Overlay:
         """Add the overlay at recording row ``row`` to ``scn`` (after ``update_scene``)."""
         # Lines, not capsules: on a CPU (llvmpipe) 200 capsules triple the frame time.
         line, arrow = self.mj.mjtGeom.mjGEOM_LINE, self.mj.mjtGeom.mjGEOM_ARROW
-        for a, b in zip(self.path[:-1], self.path[1:]):
+        for a, b in itertools.pairwise(self.path):
             self._connector(scn, line, 2.0, a, b, PATH_RGBA)
         d = self.data
         p_int, p_tip, n = (np.asarray(d[k], float)
@@ -167,7 +191,7 @@ class _Overlay:
             self._connector(scn, arrow, 0.006, p_tip, p_tip + NORMAL_LENGTH * n / np.linalg.norm(n),
                             PATH_RGBA)
         shown = self.rows[self.rows <= row]
-        for r0, r1 in zip(shown[:-1], shown[1:]):
+        for r0, r1 in itertools.pairwise(shown):
             hot = d["contact"][r0] or d["contact"][r1]
             self._connector(scn, line, 4.0 if hot else 3.0, d["ball_pos"][r0], d["ball_pos"][r1],
                             TRAIL_CONTACT_RGBA if hot else TRAIL_RGBA)
@@ -225,7 +249,7 @@ def render_video(run_dir: str | Path, fps: float = 30, size: tuple[int, int] = (
     t = data["t"]
     rows = np.clip(np.searchsorted(t, frame_times(t[0], t[-1], fps, slow_motion) - 1e-9),
                    0, len(t) - 1)
-    trail_rows = np.unique(rows[:: max(1, int(round(slow_motion * fps / 100.0)))])
+    trail_rows = np.unique(rows[:: max(1, round(slow_motion * fps / 100.0))])
     ball_radius = float(summary["ball_radius"])
     framing = frame_catch(data, aspect=width / height)
     model = build_model(paddle_geometry(summary), ball_radius, (width, height),
@@ -237,7 +261,7 @@ def render_video(run_dir: str | Path, fps: float = 30, size: tuple[int, int] = (
     tmp = out.with_name(f".{out.stem}.partial.mp4")
     try:
         renderer = mujoco.Renderer(scene.model, height, width)
-    except Exception as exc:  # noqa: BLE001 - GL failures surface as many types
+    except Exception as exc:  # GL failures surface as many types
         raise RenderingUnavailable({os.environ.get("MUJOCO_GL", "default"): str(exc)}) from exc
     writer = imageio_ffmpeg.write_frames(str(tmp), (width, height), fps=fps, codec="libx264",
                                          pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
