@@ -44,6 +44,14 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH such as 640x480, got {text!r}") from None
+    return w, h
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # exit 2 with a one-line message, as argparse does
         self.print_usage(sys.stderr)
@@ -67,6 +75,7 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
     run.add_argument("--out", type=Path, help="output folder (default runs/<scenario>)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--no-replay", action="store_true", help="skip replay.html")
 
     sub.add_parser("scenarios", help="list the scenarios and their initial states")
 
@@ -78,6 +87,18 @@ def make_parser() -> argparse.ArgumentParser:
     ev.add_argument("--slowdown", type=_finite_float, help="slowdown time T_s [s]")
     ev.add_argument("--out", type=Path, default=Path("runs/eval"), help="output folder")
 
+    view = sub.add_parser("view", help="live 3D viewer of a run on localhost, with a time slider")
+    view.add_argument("dir", type=Path, help="a run folder (with episode.npz)")
+    view.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    view.add_argument("--port", type=_positive_int, default=8080, help="port (default 8080)")
+
+    video = sub.add_parser("video", help="render DIR/episode.mp4 offscreen")
+    video.add_argument("dir", type=Path, help="a run folder (with episode.npz)")
+    video.add_argument("--fps", type=_finite_float, default=30.0, help="frames per second (default 30)")
+    video.add_argument("--size", type=_size, default=(640, 480), help="WxH pixels (default 640x480)")
+    video.add_argument("--slow-motion", type=_finite_float, default=1.0,
+                       help="slow-motion factor K: 2 plays at half speed (default 1)")
+
     urdf = sub.add_parser("urdf", help="write the composed robot URDF (arm + hand + paddle)")
     urdf.add_argument("--out", type=Path, default=Path("panda_paddle.urdf"))
     urdf.add_argument("--mesh-paths", choices=("absolute", "package"), default="absolute")
@@ -88,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     try:
         return {"run": cmd_run, "scenarios": cmd_scenarios, "eval": cmd_eval,
-                "urdf": cmd_urdf}[args.command](args)
+                "view": cmd_view, "video": cmd_video, "urdf": cmd_urdf}[args.command](args)
     except PaddlecatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -132,6 +153,8 @@ def cmd_run(args) -> int:
         files = save_episode(episode, summary, tmp)
         if not args.no_plots:
             files += _plots(tmp, episode, summary)
+        if not args.no_replay:
+            files += _replay(tmp)
         out.mkdir(parents=True, exist_ok=True)
         for f in files:
             shutil.move(str(f), out / Path(f).name)
@@ -144,6 +167,44 @@ def _plots(folder, episode, summary) -> list[Path]:
     from paddlecatch.viz.plots import plot_episode
 
     return plot_episode(episode_arrays(episode), folder, summary["first_contact_t"])
+
+
+def _replay(folder) -> list[Path]:
+    """replay.html when the viz extra is installed; a note otherwise."""
+    try:
+        from paddlecatch.viz.replay import MissingDependency, write_replay
+    except ImportError as exc:  # pragma: no cover - viz extra missing
+        print(f"note: no replay.html ({exc}); pip install 'paddlecatch[viz]'", file=sys.stderr)
+        return []
+    try:
+        return [write_replay(folder)]
+    except MissingDependency as exc:
+        print(f"note: no replay.html: {exc}", file=sys.stderr)
+        return []
+
+
+def _run_dir(path: Path) -> Path:
+    from paddlecatch.exceptions import ConfigError
+
+    if not (path / "episode.npz").is_file():
+        raise ConfigError("DIR", f"{path} holds no episode.npz", "a folder written by paddlecatch run")
+    return path
+
+
+def cmd_view(args) -> int:
+    from paddlecatch.viz.viewer import serve
+
+    serve(_run_dir(args.dir), host=args.host, port=args.port)
+    return EXIT_OK
+
+
+def cmd_video(args) -> int:
+    from paddlecatch.viz.video import render_video
+
+    path = render_video(_run_dir(args.dir), fps=args.fps, size=args.size,
+                        slow_motion=args.slow_motion)
+    print(f"wrote {path}")
+    return EXIT_OK
 
 
 def cmd_scenarios(args) -> int:

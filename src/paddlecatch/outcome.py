@@ -15,6 +15,8 @@ Outcomes:
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from paddlecatch.ball.physics import ContactEvent
@@ -120,6 +122,7 @@ def summarize(ep: Episode) -> dict:
         "ball_radius": system.physics.ball_radius,
         "paddle_radius": system.robot.paddle.radius,
         "paddle_thickness": system.robot.paddle.thickness,
+        "paddle": dataclasses.asdict(system.robot.paddle),
         "stickiness": system.physics.stickiness,
         "slowdown": plan.slowdown if plan else system.controller.slowdown,
         "slowdown_requested": system.controller.slowdown,
