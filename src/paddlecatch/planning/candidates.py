@@ -13,7 +13,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
+from paddlecatch.control import kernels as K
 from paddlecatch.control.references import BallStopReference, InterceptSpline, contact_normal
 from paddlecatch.control.splines import stop_initial_jerk, stop_profile
 from paddlecatch.planning.system import CatchSystem
@@ -75,16 +77,36 @@ def stop_path_ok(
 def choose_slowdown(
     system: CatchSystem, p_c: np.ndarray, v_c: np.ndarray, a_c: np.ndarray
 ) -> np.ndarray:
-    """(B,) the longest allowed slowdown whose stopping path fits, NaN if none does."""
-    chosen = np.full(len(p_c), np.nan)
-    for T in system.controller.slowdowns:
-        free = np.isnan(chosen)
-        if not free.any():
-            break
-        ok = stop_path_ok(system, p_c[free], v_c[free], a_c[free], np.full(free.sum(), T))
-        rows = np.flatnonzero(free)[ok]
-        chosen[rows] = T
-    return chosen
+    """(B,) the longest allowed slowdown whose stopping path fits, NaN if none does.
+
+    Compiled: the same test as :func:`stop_path_ok` on the same samples, per
+    candidate, longest slowdown first, stopping at the first that fits.
+    """
+    cfg = system.planner
+    choices = np.asarray(system.controller.slowdowns, dtype=float)  # longest first
+    return _choose_slowdown(
+        np.ascontiguousarray(p_c, float), np.ascontiguousarray(v_c, float),
+        np.ascontiguousarray(a_c, float), choices, cfg.workspace_radius, cfg.stage2_min_height,
+        np.linspace(0.0, 1.0, STOP_PATH_SAMPLES),
+    )
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _choose_slowdown(p_c, v_c, a_c, choices, radius, min_height, samples):
+    out = np.full(len(p_c), np.nan)
+    p, v, a = np.empty(3), np.empty(3), np.empty(3)
+    for b in range(len(p_c)):
+        for T in choices:
+            fits = True
+            for s in samples:
+                K.stop_into(s * T, 0.0, T, p_c[b], v_c[b], a_c[b], p, v, a)
+                if np.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2) > radius or p[2] < min_height:
+                    fits = False
+                    break
+            if fits:
+                out[b] = T
+                break
+    return out
 
 
 def start_normal(system: CatchSystem) -> np.ndarray:

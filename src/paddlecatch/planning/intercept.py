@@ -89,10 +89,12 @@ class PlanResult:
         return self.plan is not None
 
 
-def accept(system: CatchSystem, result: RolloutResult) -> dict[str, np.ndarray]:
-    """Masks (B,) of the checks each rolled-out candidate passes."""
+def accept(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
+           ) -> dict[str, np.ndarray]:
+    """Masks (B,) of the checks each rolled-out candidate passes (with
+    ``stage1_only``, the checks a rollout that stopped at the intercept can make)."""
     cfg = system.planner
-    return {
+    checks = {
         "tracks_whole_path": (result.max_position_error <= cfg.max_track_error)
         & (result.max_normal_error <= cfg.max_normal_error),
         "meets_ball": (result.contact_position_error <= cfg.contact_position_error)
@@ -102,6 +104,9 @@ def accept(system: CatchSystem, result: RolloutResult) -> dict[str, np.ndarray]:
         "keeps_ball_on_paddle": result.max_normal_speed_error
         <= cfg.normal_speed_margin * system.physics.stickiness,
     }
+    if stage1_only:
+        del checks["keeps_ball_on_paddle"]
+    return checks
 
 
 def _reason(counts: dict[str, int]) -> str:
@@ -125,9 +130,13 @@ def plan_intercept(
     system: CatchSystem, ball: BallState, t_now: float = 0.0, q_now: np.ndarray | None = None,
     rollout_fn=rollout,
 ) -> PlanResult:
-    """Plan an intercept for a ball in state ``ball`` at time ``t_now`` [s].
+    """Plan an intercept for a ball in state ``ball`` at time ``t_now`` [s]: the
+    exhaustive search (every 1 ms candidate unrolled whole), the reference for
+    the real-time planner :func:`paddlecatch.planning.realtime.plan_realtime`.
 
     The arm is assumed at rest at ``q_now`` (default: the start pose).
+    ``rollout_fn`` is the numpy :func:`rollout` or its compiled twin
+    :func:`paddlecatch.planning.fast_rollout.fast_rollout` (same results).
     """
     tic = time.perf_counter()
     q0 = system.q_start if q_now is None else np.asarray(q_now, float)
@@ -159,14 +168,20 @@ def _select(system: CatchSystem, cands: Candidates, q0: np.ndarray, t0: float, r
     kappa = np.full(len(cands), np.inf)
     kappa[ok] = condition_numbers(result.J_task_contact[ok], system.length_scale)
     best = int(np.argmin(kappa))
+    return make_plan(cands, spline, ball_ref, best, float(kappa[best]), result.q_contact[best]), counts
+
+
+def make_plan(cands: Candidates, spline: InterceptSpline, ball_ref: BallStopReference, best: int,
+              kappa: float, q_contact: np.ndarray) -> InterceptPlan:
+    """The :class:`InterceptPlan` of candidate ``best``."""
     one = np.array([best])
-    plan = InterceptPlan(
-        t_start=float(spline.t0[best]), t_c=float(cands.t_c[best]), p_ball=cands.p_ball[best].copy(),
-        v_ball=cands.v_ball[best].copy(), a_ball=cands.a_ball[best].copy(),
-        p_tip=cands.p_tip[best].copy(), n_c=cands.n_c[best].copy(),
-        face=int(cands.face[best]), slowdown=float(cands.slowdown[best]),
-        condition_number=float(kappa[best]), q_contact=result.q_contact[best].copy(),
+    return InterceptPlan(
+        t_start=float(spline.t0[best]), t_c=float(cands.t_c[best]),
+        p_ball=cands.p_ball[best].copy(), v_ball=cands.v_ball[best].copy(),
+        a_ball=cands.a_ball[best].copy(), p_tip=cands.p_tip[best].copy(),
+        n_c=cands.n_c[best].copy(), face=int(cands.face[best]),
+        slowdown=float(cands.slowdown[best]), condition_number=kappa,
+        q_contact=np.array(q_contact, dtype=float),
         spline=InterceptSpline(*(x[one] for x in spline)),
         ball_ref=BallStopReference(*(x[one] for x in ball_ref)),
     )
-    return plan, counts

@@ -1,0 +1,132 @@
+"""Compiled rollouts: :func:`paddlecatch.planning.rollout.rollout`, candidate by candidate
+in numba, in parallel over the candidates.
+
+Same closed loop, same records (``tests/test_kernels.py`` checks the results
+against the numpy rollout to 1e-9). Two options make it cheaper without
+changing any result that is computed:
+
+* ``skip_wait``: when the arm starts at rest at its null-space target, nothing
+  moves before a candidate's stage 1 starts (the reference is clamped to the
+  start pose, every error is exactly zero), so its rollout starts there;
+* ``stage1_only``: stop at the intercept - enough for the contact checks and
+  the condition number; stage 2 is then unrolled only for the candidates the
+  planner is about to choose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from paddlecatch.control import kernels as K
+from paddlecatch.control.references import BallStopReference, InterceptSpline
+from paddlecatch.planning.rollout import RolloutResult
+from paddlecatch.planning.system import CatchSystem
+
+
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def _rollouts(
+    kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
+    hold_time, disc_radius, stage1_only, skip_wait,
+    t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c,
+):
+    Rp, pp, R7, p7 = kin
+    k_p, k_n, k_0, mu = gains
+    k_bp, k_bd, f_min, ramp, max_rate = ball_gains
+    B = len(t_c)
+    max_pos = np.zeros(B)
+    max_nrm = np.zeros(B)
+    c_pos = np.full(B, np.inf)
+    c_vel = np.full(B, np.inf)
+    c_nrm = np.full(B, np.inf)
+    q_c = np.empty((B, 7))
+    J_c = np.zeros((B, 5, 7))
+    low = np.full(B, np.inf)
+    max_dq = np.zeros((B, 7))
+    max_nse = np.zeros(B)
+    for b in prange(B):
+        work = K.new_work()
+        q = q0.copy()
+        q_c[b] = q0
+        p_tip, R_face, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
+        J5, dq, e_p, e_n = np.empty((5, 7)), np.empty(7), np.empty(3), np.empty(3)
+        p_d, v_d, n_d, w_d = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+        p_ref, v_ref, a_ref = np.empty(3), np.empty(3), np.empty(3)
+        v_spline_c = np.empty(3)
+        n_prev = n_c[b].copy()
+        p_prev = np.zeros(3)
+        v_cmd_prev = np.zeros(3)
+        n_cmd_prev = np.zeros(3)
+        k_contact = int(np.rint((t_c[b] - t_start) / dt))
+        k_end = k_contact if stage1_only else k_contact + int(np.rint((slowdown[b] + hold_time) / dt))
+        k_begin = max(0, int(np.floor((t0[b] - t_start) / dt)) - 1) if skip_wait else 0
+        K.spline_at_into(t_c[b], t0[b], t_c[b], coeffs[b], n0[b], axis[b], angle[b],
+                         p_d, v_spline_c, n_d, w_d)
+        for k in range(k_begin, k_end + 1):
+            t = t_start + k * dt
+            K.fk_into(q, Rp, pp, R7, p7, face[b], work, p_tip, R_face, J)
+            if k < k_contact:
+                K.spline_into(t, dt, t0[b], t_c[b], coeffs[b], n0[b], axis[b], angle[b],
+                              p_d, v_d, n_d, w_d)
+            else:
+                K.stop_into(t, t_c[b], slowdown[b], p_c[b], v_c[b], a_c[b], p_ref, v_ref, a_ref)
+                K.decelerate_into(p_ref, v_ref, p_ref, v_ref, a_ref, n_c[b], n_prev, g_world,
+                                  standoff, dt, k_bp, k_bd, f_min,
+                                  K.feedback_weight(t - t_c[b], ramp), max_rate, p_d, v_d, n_d, w_d)
+                n_prev[:] = n_d
+            K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
+                         k_p, k_n, k_0, mu, work, J5, dq, e_p, e_n)
+            ep = np.sqrt(e_p[0] ** 2 + e_p[1] ** 2 + e_p[2] ** 2)
+            en = np.arcsin(min(np.sqrt(e_n[0] ** 2 + e_n[1] ** 2 + e_n[2] ** 2), 1.0))
+            max_pos[b] = max(max_pos[b], ep)
+            max_nrm[b] = max(max_nrm[b], en)
+            nz = R_face[2, 2]
+            low[b] = min(low[b], p_tip[2] - disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0)))
+            for j in range(7):
+                max_dq[b, j] = max(max_dq[b, j], abs(dq[j]))
+            if k == k_contact:
+                c_vel[b] = np.sqrt(sum([((p_tip[r] - p_prev[r]) / dt - v_spline_c[r]) ** 2
+                                        for r in range(3)]))
+                c_pos[b] = ep
+                c_nrm[b] = en
+                q_c[b] = q
+                J_c[b] = J5
+            if k > k_contact:
+                err = 0.0
+                for r in range(3):
+                    err += ((p_tip[r] - p_prev[r]) / dt - v_cmd_prev[r]) * n_cmd_prev[r]
+                max_nse[b] = max(max_nse[b], abs(err))
+            for j in range(7):
+                q[j] += dt * dq[j]
+            v_cmd_prev[:] = v_d
+            n_cmd_prev[:] = n_d
+            p_prev[:] = p_tip
+    return max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse
+
+
+def fast_rollout(
+    system: CatchSystem,
+    q0: np.ndarray,
+    t0: float,
+    face: np.ndarray,
+    spline: InterceptSpline,
+    ball_ref: BallStopReference,
+    stage1_only: bool = False,
+) -> RolloutResult:
+    """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result)."""
+    ctrl, gains = system.controller, system.controller.gains
+    kin = system.kinematics
+    q0 = np.ascontiguousarray(q0, dtype=float)
+    skip_wait = bool(np.array_equal(q0, system.q_start))
+    out = _rollouts(
+        (kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip),
+        q0, np.ascontiguousarray(system.q_start, dtype=float), system.length_scale,
+        (gains.k_position, gains.k_normal, gains.k_null, gains.damping),
+        system.physics.dt, float(t0), system.physics.g_world, system.standoff,
+        (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp, ctrl.max_normal_rate),
+        system.planner.hold_time, system.robot.paddle.radius, stage1_only, skip_wait,
+        *(np.ascontiguousarray(x, dtype=float) for x in (
+            spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
+            ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),
+    )
+    return RolloutResult(*out)

@@ -1,0 +1,129 @@
+"""Stage 0 in real time: the exhaustive search's choice, in milliseconds.
+
+:func:`paddlecatch.planning.intercept.plan_intercept` unrolls every 1 ms
+candidate whole. This planner gets (almost always) the same answer with far
+fewer ticks:
+
+1. the compiled ball path and the same candidates and references;
+2. **coarse**: stage 1 only (the intercept's checks and its condition number
+   need nothing later) for every ``coarse_stride``-th candidate, in parallel;
+3. **fine**: stage 1 for every candidate within ``coarse_stride - 1`` of the
+   ``refine_count`` best coarse ones;
+4. **lazy stage 2**: whole rollouts of the evaluated candidates in order of
+   condition number, two at a time, until one passes every check - exact, since
+   the condition number depends on stage 1 alone;
+5. if nothing evaluated passes, every remaining candidate is tried the same way,
+   so ``unreachable`` is never a shortcut's artefact.
+
+The agreement with the exhaustive search is a unit test
+(``tests/test_realtime.py``); the timing is a benchmark (``benchmarks/run.py``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from paddlecatch.ball.kernels import predict_flight_fast
+from paddlecatch.ball.state import BallState
+from paddlecatch.control.references import BallStopReference, InterceptSpline
+from paddlecatch.planning.candidates import make_candidates, references
+from paddlecatch.planning.fast_rollout import fast_rollout
+from paddlecatch.planning.intercept import PlanResult, _reason, accept, make_plan
+from paddlecatch.planning.system import CatchSystem
+from paddlecatch.robot.kinematics import condition_numbers
+
+LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
+
+
+def _subset(spline: InterceptSpline, ball_ref: BallStopReference, rows: np.ndarray):
+    return InterceptSpline(*(x[rows] for x in spline)), BallStopReference(*(x[rows] for x in ball_ref))
+
+
+def _stage1_kappa(system, q0, t0, cands, spline, ball_ref, rows) -> np.ndarray:
+    """Condition numbers at the intercept of candidates ``rows`` (inf where stage 1 fails)."""
+    sp, br = _subset(spline, ball_ref, rows)
+    result = fast_rollout(system, q0, t0, cands.face[rows], sp, br, stage1_only=True)
+    ok = np.ones(len(rows), dtype=bool)
+    for mask in accept(system, result, stage1_only=True).values():
+        ok &= mask
+    kappa = np.full(len(rows), np.inf)
+    if ok.any():
+        kappa[ok] = condition_numbers(result.J_task_contact[ok], system.length_scale)
+    return kappa
+
+
+def _neighbours(best: np.ndarray, radius: int, n: int) -> np.ndarray:
+    offsets = np.arange(-radius, radius + 1)
+    return np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1))
+
+
+def plan_realtime(
+    system: CatchSystem, ball: BallState, t_now: float = 0.0, q_now: np.ndarray | None = None,
+    coarse_stride: int = 4, refine_count: int = 3,
+) -> PlanResult:
+    """Plan an intercept for ``ball`` at ``t_now`` [s] (arm at rest at ``q_now``)."""
+    tic = time.perf_counter()
+    q0 = system.q_start if q_now is None else np.asarray(q_now, float)
+    path = predict_flight_fast(ball, system.planner.horizon, system.physics)
+    cset = make_candidates(system, path, t_now, t_now)
+    cands = cset.candidates
+    n = len(cands)
+    counts = {"on_path": cset.n_on_path, "in_workspace": cset.n_in_workspace,
+              "stop_path_rejected": cset.n_stop_path_rejected, "candidates": n}
+    plan = None
+    if n:
+        tip0 = system.robot.tip_pose(q0)
+        spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world)
+        kappa = np.full(n, np.nan)  # nan: not evaluated yet
+        coarse = np.unique(np.r_[np.arange(0, n, coarse_stride), n - 1])
+        kappa[coarse] = _stage1_kappa(system, q0, t_now, cands, spline, ball_ref, coarse)
+        finite = coarse[np.isfinite(kappa[coarse])]
+        if len(finite):
+            best = finite[np.argsort(kappa[finite])[:refine_count]]
+            fine = _neighbours(best, coarse_stride - 1, n)
+            fine = fine[np.isnan(kappa[fine])]
+            if len(fine):
+                kappa[fine] = _stage1_kappa(system, q0, t_now, cands, spline, ball_ref, fine)
+        plan, tried = _lazy_stage2(system, q0, t_now, cands, spline, ball_ref, kappa)
+        if plan is None and np.isnan(kappa).any():  # never call unreachable on a shortcut
+            rest = np.flatnonzero(np.isnan(kappa))
+            kappa[rest] = _stage1_kappa(system, q0, t_now, cands, spline, ball_ref, rest)
+            plan, more = _lazy_stage2(system, q0, t_now, cands, spline, ball_ref, kappa, tried)
+            tried += more
+        counts["stage1_rollouts"] = int(np.sum(~np.isnan(kappa)))
+        counts["stage1_passed"] = int(np.sum(np.isfinite(kappa)))
+        counts["whole_rollouts"] = tried
+    return PlanResult(plan, _why(plan, counts), counts, 1e3 * (time.perf_counter() - tic), path)
+
+
+def _why(plan, counts: dict) -> str:
+    if plan is not None:
+        return ""
+    if not counts["candidates"]:
+        return _reason(counts)
+    if not counts["stage1_passed"]:
+        return "the arm cannot track the path to any intercept, or meet the ball with its velocity"
+    return "the arm cannot follow the decelerating ball closely enough to keep it on the paddle"
+
+
+def _lazy_stage2(system, q0, t0, cands, spline, ball_ref, kappa, skip: int = 0):
+    """Whole rollouts in order of condition number until one passes every check."""
+    order = np.flatnonzero(np.isfinite(kappa))
+    order = order[np.argsort(kappa[order], kind="stable")][skip:]
+    tried = 0
+    for start in range(0, len(order), LAZY_BATCH):
+        rows = order[start:start + LAZY_BATCH]
+        sp, br = _subset(spline, ball_ref, rows)
+        result = fast_rollout(system, q0, t0, cands.face[rows], sp, br)
+        tried += len(rows)
+        ok = np.ones(len(rows), dtype=bool)
+        for mask in accept(system, result).values():
+            ok &= mask
+        if ok.any():
+            i = int(np.flatnonzero(ok)[0])
+            best = int(rows[i])
+            return make_plan(cands, spline, ball_ref, best, float(kappa[best]),
+                             result.q_contact[i]), tried
+    return None, tried

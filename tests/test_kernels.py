@@ -1,0 +1,124 @@
+"""The compiled fast path agrees with the numpy reference code."""
+
+import numpy as np
+import pytest
+
+from paddlecatch.ball.kernels import predict_flight_fast
+from paddlecatch.ball.params import PhysicsConfig
+from paddlecatch.ball.physics import predict_flight
+from paddlecatch.ball.scenarios import get_scenario
+from paddlecatch.ball.state import BallState
+from paddlecatch.control import kernels as K
+from paddlecatch.control.references import (
+    BallStopReference,
+    TipReference,
+    at_midstep,
+    decelerate_reference,
+)
+from paddlecatch.control.tracking import track_step
+from paddlecatch.planning.candidates import choose_slowdown, make_candidates, references, stop_path_ok
+from paddlecatch.planning.fast_rollout import fast_rollout
+from paddlecatch.planning.rollout import rollout
+
+RNG = np.random.default_rng(9)
+
+
+def test_fk_and_track_match_numpy(system):
+    kin = system.kinematics
+    for _ in range(20):
+        q = system.q_start + RNG.normal(scale=0.6, size=7)
+        face = RNG.choice([-1.0, 1.0])
+        arm = system.arm(q[None], np.array([face]))
+        p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
+        work = K.new_work()
+        K.fk_into(q, kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip,
+                  face, work, p, R, J)
+        assert np.allclose(p, arm.p_world_tip[0], atol=1e-12)
+        assert np.allclose(R, arm.R_world_face[0], atol=1e-12)
+        assert np.allclose(J, arm.J_world_tip[0], atol=1e-12)
+        ref = TipReference(*(RNG.normal(size=(1, 3)) for _ in range(4)))
+        ref = ref._replace(n_d=ref.n_d / np.linalg.norm(ref.n_d))
+        g = system.controller.gains
+        res = track_step(arm, q[None], ref, system.q_start, system.length_scale, g)
+        J5, dq, e_p, e_n = np.empty((5, 7)), np.empty(7), np.empty(3), np.empty(3)
+        K.track_into(p, R, J, q, ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], system.q_start,
+                     system.length_scale, g.k_position, g.k_normal, g.k_null, g.damping, work,
+                     J5, dq, e_p, e_n)
+        assert np.allclose(dq, res.dq[0], atol=1e-9)
+        assert np.allclose(J5, res.J_task[0], atol=1e-12)
+
+
+def test_references_match_numpy(system):
+    cands = _candidates(system, "side")
+    tip = system.robot.tip_pose(system.q_start)
+    spline, ball_ref = references(system, cands, 0.0, tip.p_world_tip, tip.n_world)
+    b = len(cands) // 2
+    one = np.array([b])
+    sub = type(spline)(*(x[one] for x in spline))
+    out = [np.empty(3) for _ in range(4)]
+    for t in np.linspace(0.0, float(spline.t_c[b]), 17):
+        ref = at_midstep(sub.at, t, 1e-3)
+        K.spline_into(t, 1e-3, spline.t0[b], spline.t_c[b], spline.coeffs[b], spline.n0[b],
+                      spline.axis[b], spline.angle[b], *out)
+        for x, y in zip(out, ref):
+            assert np.allclose(x, y[0], atol=1e-12)
+    sub_ball = BallStopReference(*(x[one] for x in ball_ref))
+    ctrl = system.controller
+    n_prev = sub_ball.n_c + RNG.normal(scale=0.05, size=(1, 3))
+    n_prev /= np.linalg.norm(n_prev)
+    for t in spline.t_c[b] + np.linspace(0.0, 0.5, 11):
+        p_ref, v_ref, a_ref = sub_ball.at(t)
+        pk, vk, ak = np.empty(3), np.empty(3), np.empty(3)
+        K.stop_into(t, ball_ref.t_c[b], ball_ref.slowdown[b], ball_ref.p_c[b], ball_ref.v_c[b],
+                    ball_ref.a_c[b], pk, vk, ak)
+        assert np.allclose(pk, p_ref[0]) and np.allclose(vk, v_ref[0]) and np.allclose(ak, a_ref[0])
+        p_ball = p_ref + RNG.normal(scale=0.01, size=(1, 3))
+        v_ball = v_ref + RNG.normal(scale=0.05, size=(1, 3))
+        w = ctrl.feedback_weight(t - ball_ref.t_c[b])
+        ref = decelerate_reference(p_ball, v_ball, (p_ref, v_ref, a_ref), sub_ball.n_c, n_prev,
+                                   system.physics.g_world, system.standoff, 1e-3, ctrl.ball_kp,
+                                   ctrl.ball_kd, ctrl.force_floor, w, ctrl.max_normal_rate)
+        K.decelerate_into(p_ball[0], v_ball[0], pk, vk, ak, ball_ref.n_c[b], n_prev[0],
+                          system.physics.g_world, system.standoff, 1e-3, ctrl.ball_kp,
+                          ctrl.ball_kd, ctrl.force_floor, float(w), ctrl.max_normal_rate, *out)
+        for x, y in zip(out, ref):
+            assert np.allclose(x, y[0], atol=1e-9)
+
+
+def _candidates(system, name):
+    ball = get_scenario(name).initial_state()
+    path = predict_flight(ball, system.planner.horizon, system.physics)
+    return make_candidates(system, path, 0.0, 0.0).candidates
+
+
+@pytest.mark.parametrize("name", ["drop-down", "other-side"])
+def test_compiled_rollout_matches_numpy_rollout(system, name):
+    cands = _candidates(system, name)
+    cands = cands.take(np.arange(0, len(cands), max(1, len(cands) // 8)))
+    tip = system.robot.tip_pose(system.q_start)
+    spline, ball_ref = references(system, cands, 0.0, tip.p_world_tip, tip.n_world)
+    ref = rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref)
+    fast = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref)
+    for field, a, b in zip(ref._fields, ref, fast):
+        assert np.allclose(a, b, atol=1e-9, rtol=0), field
+    stage1 = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref, stage1_only=True)
+    for field in ("contact_position_error", "contact_velocity_error", "q_contact", "J_task_contact"):
+        assert np.allclose(getattr(stage1, field), getattr(ref, field), atol=1e-9), field
+
+
+@pytest.mark.parametrize("cfg", [PhysicsConfig(), PhysicsConfig(drag=True)])
+def test_compiled_flight_matches_numpy(cfg):
+    ball = BallState.at([0.4, 1.3, 0.75], [0.3, -2.2, 2.3], [1.0, -2.0, 3.0])
+    assert np.allclose(predict_flight_fast(ball, 3.0, cfg), predict_flight(ball, 3.0, cfg),
+                       atol=1e-12, rtol=0)
+
+
+def test_compiled_slowdown_choice_matches_numpy(system):
+    cands = _candidates(system, "drop-down")
+    chosen = choose_slowdown(system, cands.p_ball, cands.v_ball, cands.a_ball)
+    expected = np.full(len(cands), np.nan)
+    for T in system.controller.slowdowns:  # longest first: keep the first that fits
+        ok = stop_path_ok(system, cands.p_ball, cands.v_ball, cands.a_ball, np.full(len(cands), T))
+        expected = np.where(np.isnan(expected) & ok, T, expected)
+    assert np.array_equal(chosen, expected, equal_nan=True)
+    assert np.isfinite(chosen).any() and len(set(chosen[np.isfinite(chosen)])) > 1
