@@ -1,10 +1,20 @@
-"""Planning-time benchmark: the batched planner against the per-candidate loop, same run.
+"""Speed benchmark: stage-0 planning, the controller tick and whole episodes.
 
-    python benchmarks/run.py [--repeats N] [--loop-repeats M] [--json]
+    python benchmarks/run.py [--repeats N] [--random N] [--quick] [--json]
 
-Prints, per named scenario, the median (and p95) planning time of stage 0 with
-batched rollouts and with the per-candidate Python loop, measured in the same
-run, and their ratio. Timing lives here, never in the tests.
+Everything is measured in the same run on this machine:
+
+1. per named scenario, and over N random throws: the real-time planner
+   (``plan_realtime``) against the exhaustive search (every 1 ms candidate
+   unrolled whole, compiled) - median and p95, their ratio, and whether they
+   choose the same intercept (same candidate time within 2 ms, or a condition
+   number within 2 %);
+2. the numpy reference: the batched exhaustive planner against the
+   per-candidate Python loop (skipped with ``--quick``: it takes minutes);
+3. one controller tick (stage 1 or 2) and a whole episode (plan + 1.5 s
+   simulated) as a real-time factor.
+
+Timing lives here, never in the tests.
 """
 
 from __future__ import annotations
@@ -13,62 +23,148 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import time
 
 import numpy as np
 
-from paddlecatch.ball.scenarios import NAMED_SCENARIOS
+from paddlecatch.ball.scenarios import NAMED_SCENARIOS, get_scenario
 from paddlecatch.configure import build_system
+from paddlecatch.control import catcher as catcher_module
+from paddlecatch.episode import run_episode
+from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import plan_intercept
+from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.rollout import rollout, rollout_each
 
 
-def time_plans(system, ball, rollout_fn, repeats: int) -> tuple[list[float], object]:
-    times, result = [], None
-    for _ in range(repeats):
+def agrees(exhaustive, fast) -> bool:
+    if exhaustive.plan is None or fast.plan is None:
+        return exhaustive.plan is None and fast.plan is None
+    return (abs(exhaustive.plan.t_c - fast.plan.t_c) <= 0.002 + 1e-9
+            or fast.plan.condition_number <= 1.02 * exhaustive.plan.condition_number)
+
+
+def timed(fn, *args, **kwargs):
+    tic = time.perf_counter()
+    out = fn(*args, **kwargs)
+    return 1e3 * (time.perf_counter() - tic), out
+
+
+def stats(values) -> dict:
+    return {"median": float(np.median(values)), "p95": float(np.percentile(values, 95))}
+
+
+def planning_rows(system, repeats: int, n_random: int) -> list[dict]:
+    rows = []
+    for name, sc in NAMED_SCENARIOS.items():
+        ball = sc.initial_state()
+        fast = [timed(plan_realtime, system, ball) for _ in range(repeats)]
+        full = [timed(plan_intercept, system, ball, rollout_fn=fast_rollout) for _ in range(repeats)]
+        rows.append(_row(name, [f[0] for f in fast], [f[0] for f in full],
+                         [agrees(full[0][1], fast[0][1])]))
+    balls = [get_scenario("random", seed).initial_state() for seed in range(n_random)]
+    fast = [timed(plan_realtime, system, ball) for ball in balls]  # each planner in its own loop
+    full = [timed(plan_intercept, system, ball, rollout_fn=fast_rollout) for ball in balls]
+    fast_ms, full_ms = [f[0] for f in fast], [f[0] for f in full]
+    agree = [agrees(e[1], f[1]) for e, f in zip(full, fast)]
+    if n_random:
+        rows.append(_row(f"random x{n_random}", fast_ms, full_ms, agree))
+    return rows
+
+
+def _row(name, fast_ms, full_ms, agree) -> dict:
+    f, e = stats(fast_ms), stats(full_ms)
+    return {"scenario": name, "realtime_ms": f, "exhaustive_ms": e,
+            "speedup": e["median"] / f["median"], "agree": float(np.mean(agree))}
+
+
+def numpy_rows(system) -> list[dict]:
+    rows = []
+    for name, sc in NAMED_SCENARIOS.items():
+        ball = sc.initial_state()
+        t_batched, batched = timed(plan_intercept, system, ball, rollout_fn=rollout)
+        t_loop, loop = timed(plan_intercept, system, ball, rollout_fn=rollout_each)
+        rows.append({"scenario": name, "candidates": batched.counts.get("candidates", 0),
+                     "batched_ms": t_batched, "loop_ms": t_loop,
+                     "speedup": t_loop / t_batched, "agree": agrees(loop, batched)})
+    return rows
+
+
+def controller_tick_us(system) -> dict:
+    """Median and p95 time of one Catcher.tick in stages 1-2 of the side throw [us]."""
+    samples = []
+    original = catcher_module.Catcher.tick
+
+    def tick(self, *args):
         tic = time.perf_counter()
-        result = plan_intercept(system, ball, rollout_fn=rollout_fn)
-        times.append(1e3 * (time.perf_counter() - tic))
-    return times, result
+        out = original(self, *args)
+        if self.phase in (1, 2):
+            samples.append(1e6 * (time.perf_counter() - tic))
+        return out
+
+    catcher_module.Catcher.tick = tick
+    try:
+        run_episode(system, NAMED_SCENARIOS["side"])
+    finally:
+        catcher_module.Catcher.tick = original
+    return stats(samples)
+
+
+def episode_rtf(system, repeats: int) -> dict:
+    """Real-time factor of plan + 1.5 s simulated (median over repeats, per named scenario)."""
+    out = {}
+    for name, sc in NAMED_SCENARIOS.items():
+        walls = [timed(run_episode, system, sc, max_duration=1.5)[0] / 1e3 for _ in range(repeats)]
+        out[name] = 1.5 / float(np.median(walls))
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5, help="repeats of the batched planner")
-    parser.add_argument("--loop-repeats", type=int, default=1, help="repeats of the loop")
+    parser.add_argument("--repeats", type=int, default=20, help="repeats per named scenario")
+    parser.add_argument("--random", type=int, default=200, help="random throws to plan")
+    parser.add_argument("--quick", action="store_true", help="skip the numpy per-candidate loop")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead")
     args = parser.parse_args()
     system = build_system()
-    rows = []
-    for name, scenario in NAMED_SCENARIOS.items():
-        ball = scenario.initial_state()
-        fast, res_fast = time_plans(system, ball, rollout, args.repeats)
-        slow, res_slow = time_plans(system, ball, rollout_each, args.loop_repeats)
-        same = (res_fast.plan is None and res_slow.plan is None) or (
-            res_fast.plan.t_c == res_slow.plan.t_c)
-        rows.append({
-            "scenario": name, "candidates": res_fast.counts.get("candidates", 0),
-            "batched_ms_median": statistics.median(fast),
-            "batched_ms_p95": float(np.percentile(fast, 95)),
-            "loop_ms_median": statistics.median(slow),
-            "speedup": statistics.median(slow) / statistics.median(fast),
-            "same_choice": bool(same),
-        })
-    machine = {"machine": platform.machine(), "processor": platform.processor() or "unknown",
-               "cpus": os.cpu_count(), "python": platform.python_version()}
+    plan_realtime(system, NAMED_SCENARIOS["side"].initial_state())  # compile / load kernels
+    run_episode(system, NAMED_SCENARIOS["side"], max_duration=0.1)
+    report = {
+        "machine": {"machine": platform.machine(), "cpus": os.cpu_count(),
+                    "python": platform.python_version(), "processor": platform.processor()},
+        "robot": system.profile.name,
+        "planning": planning_rows(system, args.repeats, args.random),
+        "controller_tick_us": controller_tick_us(system),
+        "episode_realtime_factor": episode_rtf(system, 5),
+        "numpy_reference": [] if args.quick else numpy_rows(system),
+    }
     if args.json:
-        print(json.dumps({"machine": machine, "planning": rows}, indent=2))
-        return
-    print(f"stage-0 planning time, {machine['cpus']} CPUs, {machine['machine']}, "
-          f"Python {machine['python']}; median of {args.repeats} (batched) / "
-          f"{args.loop_repeats} (loop) runs")
-    print(f"{'scenario':<12}{'cands':>7}{'batched ms':>12}{'p95 ms':>9}{'loop ms':>10}"
-          f"{'loop/batched':>14}{'same':>6}")
-    for r in rows:
-        print(f"{r['scenario']:<12}{r['candidates']:>7}{r['batched_ms_median']:>12.1f}"
-              f"{r['batched_ms_p95']:>9.1f}{r['loop_ms_median']:>10.1f}{r['speedup']:>13.1f}x"
-              f"{'yes' if r['same_choice'] else 'NO':>6}")
+        print(json.dumps(report, indent=2))
+    else:
+        print_table(report, args)
+
+
+def print_table(r: dict, args) -> None:
+    m = r["machine"]
+    print(f"paddlecatch benchmark - {m['cpus']} CPUs {m['machine']}, Python {m['python']}, "
+          f"robot {r['robot']}")
+    print("\nstage 0 (ms): real-time planner vs exhaustive search (compiled), same run")
+    print(f"{'scenario':<13}{'rt median':>10}{'rt p95':>9}{'exh median':>12}{'exh p95':>9}"
+          f"{'exh/rt':>8}{'agree':>8}")
+    for row in r["planning"]:
+        f, e = row["realtime_ms"], row["exhaustive_ms"]
+        print(f"{row['scenario']:<13}{f['median']:>10.2f}{f['p95']:>9.2f}{e['median']:>12.2f}"
+              f"{e['p95']:>9.2f}{row['speedup']:>7.1f}x{100 * row['agree']:>7.0f}%")
+    tick = r["controller_tick_us"]
+    print(f"\ncontroller tick (stage 1-2): median {tick['median']:.1f} us, p95 {tick['p95']:.1f} us")
+    rtf = ", ".join(f"{k} {v:.1f}x" for k, v in r["episode_realtime_factor"].items())
+    print(f"episode (plan + 1.5 s simulated), real-time factor: {rtf}")
+    if r["numpy_reference"]:
+        print("\nnumpy reference (ms): batched exhaustive planner vs per-candidate loop")
+        print(f"{'scenario':<13}{'cands':>6}{'batched':>10}{'loop':>10}{'loop/batched':>14}{'same':>6}")
+        for row in r["numpy_reference"]:
+            print(f"{row['scenario']:<13}{row['candidates']:>6}{row['batched_ms']:>10.0f}"
+                  f"{row['loop_ms']:>10.0f}{row['speedup']:>13.1f}x{'yes' if row['agree'] else 'NO':>6}")
 
 
 if __name__ == "__main__":

@@ -7,6 +7,10 @@ The loop, per 1 ms tick starting at t_k:
 3. the paddle's pose at q_{k+1} and its velocity over the tick (mean linear
    velocity (p_{k+1} - p_k) / dt, angular J_w(q_{k+1}) dq_k) go to the ball
    engine, which advances the ball to t_{k+1}.
+
+Planning is :func:`paddlecatch.planning.realtime.plan_realtime`; kinematics, the
+controller tick and the ball step run compiled (:mod:`paddlecatch.control.kernels`,
+:mod:`paddlecatch.ball.kernels`), each checked against its numpy reference.
 """
 
 from __future__ import annotations
@@ -15,14 +19,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from paddlecatch.ball.physics import ContactEvent, Disc, step_ball
+from paddlecatch.ball.kernels import step_ball_fast as step_ball
+from paddlecatch.ball.physics import ContactEvent, Disc
 from paddlecatch.ball.scenarios import Scenario
+from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
 from paddlecatch.control.phases import Phase
-from paddlecatch.planning.intercept import PlanResult, plan_intercept
+from paddlecatch.control.tracking import ArmKinematics
+from paddlecatch.planning.intercept import PlanResult
+from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
 
 NO_PLAN_DURATION = 2.5
+_FK_WORK = K.new_work()
 
 
 @dataclass(frozen=True)
@@ -118,7 +127,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     """Plan and simulate one catch of ``scenario`` (deterministic)."""
     physics, dt = system.physics, system.physics.dt
     ball = scenario.initial_state()
-    plan = plan_intercept(system, ball, 0.0)
+    plan = plan_realtime(system, ball, 0.0)
     targets = None
     if plan.plan is not None:
         p = plan.plan
@@ -132,7 +141,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     steps = int(round(duration / dt))
     rec = _Recorder(steps + 1)
     q = system.q_start.copy()
-    arm = system.arm(q[None], face)
+    arm = _fk(system, q, face[0])
     paddle = system.robot.paddle
     rec.add(t=0.0, q=q, dq=np.zeros(7), tip_pos=arm.p_world_tip[0], tip_vel=np.zeros(3),
             tip_rot=arm.R_world_face[0], ball_pos=ball.p_world, ball_vel=ball.v_world,
@@ -142,7 +151,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
         t = k * dt
         dq = catcher.tick(t, q, arm, ball.p_world, ball.v_world)
         q = q + dt * dq
-        new_arm = system.arm(q[None], face)
+        new_arm = _fk(system, q, face[0])
         v_tip = (new_arm.p_world_tip[0] - arm.p_world_tip[0]) / dt
         w_tip = new_arm.J_world_tip[0, 3:] @ dq
         arm = new_arm
@@ -165,6 +174,15 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     return Episode(**rec.finish(), plan=plan, scenario=scenario, system=system,
                    face=catcher.face, arm_stopped_t=catcher.arm_stopped_t,
                    frozen_t=catcher.frozen_t)
+
+
+def _fk(system: CatchSystem, q: np.ndarray, face: float) -> ArmKinematics:
+    """Compiled forward kinematics as a batch of one (same values as ``system.arm``)."""
+    kin = system.kinematics
+    p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
+    K.fk_into(q, kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip,
+              face, _FK_WORK, p, R, J)
+    return ArmKinematics(p[None], R[None], J[None])
 
 
 def _offset(p_ball: np.ndarray, disc: Disc) -> float:

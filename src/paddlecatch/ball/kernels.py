@@ -58,3 +58,104 @@ def predict_flight_fast(state: BallState, duration: float, cfg: PhysicsConfig) -
         cfg.ball_radius, cfg.ground_restitution, cfg.ground_friction, cfg.rest_speed,
         cfg.ball_inertia_factor,
     )
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _impact(v, w, n, v_s, e, mu, absorb, r, k_inertia):
+    """resolve_impact (see paddlecatch.ball.physics): new v, w, event, u before."""
+    u = np.empty(3)
+    u[0] = v[0] + (w[1] * (-r * n[2]) - w[2] * (-r * n[1])) - v_s[0]
+    u[1] = v[1] + (w[2] * (-r * n[0]) - w[0] * (-r * n[2])) - v_s[1]
+    u[2] = v[2] + (w[0] * (-r * n[1]) - w[1] * (-r * n[0])) - v_s[2]
+    u_n = u[0] * n[0] + u[1] * n[1] + u[2] * n[2]
+    if u_n >= 0.0:
+        return v.copy(), w.copy(), 0, u
+    if -u_n < absorb:
+        event, dv_n = 1, -u_n
+    else:
+        event, dv_n = 2, -(1.0 + e) * u_n
+    slip = u - u_n * n
+    j_t = -slip / (1.0 + 1.0 / k_inertia) if k_inertia > 0 else -slip
+    j_max = mu * dv_n
+    j_norm = np.sqrt(j_t[0] ** 2 + j_t[1] ** 2 + j_t[2] ** 2)
+    if j_norm > j_max:
+        j_t = j_t * (j_max / j_norm)
+    v_new = v + dv_n * n + j_t
+    w_new = w.copy()
+    if k_inertia > 0:
+        w_new[0] -= (n[1] * j_t[2] - n[2] * j_t[1]) / (k_inertia * r)
+        w_new[1] -= (n[2] * j_t[0] - n[0] * j_t[2]) / (k_inertia * r)
+        w_new[2] -= (n[0] * j_t[1] - n[1] * j_t[0]) / (k_inertia * r)
+    return v_new, w_new, event, u
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thickness, d_e, d_mu,
+                     dt, g, k_drag, r, e_ground, mu_ground, rest_speed, stickiness, k_inertia):
+    """One step of :func:`paddlecatch.ball.physics.step_ball` (same order, same result).
+
+    Returns p, v, w, paddle_event, ground_event, gap_raw, u_paddle, n_paddle.
+    """
+    speed = np.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
+    v = v.copy()
+    v[0] += -k_drag * speed * v[0] * dt if k_drag > 0.0 else 0.0
+    v[1] += -k_drag * speed * v[1] * dt if k_drag > 0.0 else 0.0
+    v[2] += -g * dt - (k_drag * speed * v[2] * dt if k_drag > 0.0 else 0.0)
+    p = p + v * dt
+    w = w.copy()
+    paddle_event = 0
+    gap_raw = np.inf
+    u_out = np.zeros(3)
+    n_out = np.zeros(3)
+    if has_disc:
+        rel = p - d_p
+        local = d_R.T @ rel
+        half = 0.5 * d_thickness
+        rho = np.hypot(local[0], local[1])
+        if rho <= d_radius and abs(local[2]) <= half:
+            side = 1.0 if local[2] >= 0.0 else -1.0
+            closest = np.array([local[0], local[1], side * half])
+            n_local = np.array([0.0, 0.0, side])
+            distance = -(half - abs(local[2]))
+        else:
+            scale = min(1.0, d_radius / rho) if rho > 0.0 else 1.0
+            closest = np.array([local[0] * scale, local[1] * scale, min(max(local[2], -half), half)])
+            off = local - closest
+            distance = np.sqrt(off[0] ** 2 + off[1] ** 2 + off[2] ** 2)
+            n_local = off / distance
+        c = d_p + d_R @ closest
+        n = d_R @ n_local
+        gap_raw = distance - r
+        if gap_raw <= 0.0:
+            arm = c - d_p
+            v_s = d_v + np.array([d_w[1] * arm[2] - d_w[2] * arm[1], d_w[2] * arm[0] - d_w[0] * arm[2],
+                                  d_w[0] * arm[1] - d_w[1] * arm[0]])
+            v, w, paddle_event, u_out = _impact(v, w, n, v_s, d_e, d_mu, stickiness, r, k_inertia)
+            n_out = n
+            p = c + r * n
+    ground_event = 0
+    if p[2] - r <= 0.0:
+        n_g = np.array([0.0, 0.0, 1.0])
+        v, w, ground_event, _ = _impact(v, w, n_g, np.zeros(3), e_ground, mu_ground, rest_speed,
+                                        r, k_inertia)
+        p = np.array([p[0], p[1], r])
+    return p, v, w, paddle_event, ground_event, gap_raw, u_out, n_out
+
+
+def step_ball_fast(state: BallState, disc, cfg: PhysicsConfig):
+    """:func:`paddlecatch.ball.physics.step_ball`, compiled (returns a ``StepResult``)."""
+    from paddlecatch.ball.physics import ContactEvent, StepResult
+
+    if disc is None:
+        z3, eye = np.zeros(3), np.eye(3)
+        args = (False, z3, eye, z3, z3, 0.0, 0.0, 0.0, 0.0)
+    else:
+        args = (True, disc.p_world, disc.R_world, disc.v_world, disc.w_world, disc.radius,
+                disc.thickness, disc.restitution, disc.friction)
+    p, v, w, pe, ge, gap, u, n = step_ball_kernel(
+        state.p_world, state.v_world, state.w_world, *args, cfg.dt, cfg.gravity,
+        cfg.drag_per_mass, cfg.ball_radius, cfg.ground_restitution, cfg.ground_friction,
+        cfg.rest_speed, cfg.stickiness, cfg.ball_inertia_factor,
+    )
+    return StepResult(BallState(p, v, w), ContactEvent(pe), ContactEvent(ge),
+                      max(gap, 0.0), gap, u, n)

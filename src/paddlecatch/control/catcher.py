@@ -2,9 +2,10 @@
 
 It owns the controller's state (phase, last normal command, stop ramp) and
 turns the arm's kinematics and the ball's measured state into a joint velocity
-command. Stage references come from :mod:`paddlecatch.control.references`;
-the tracker is :func:`paddlecatch.control.tracking.track_step`, the same one
-the planner unrolls.
+command. Stage references and the tracker are the compiled kernels of
+:mod:`paddlecatch.control.kernels` - the same math the planner unrolls, checked
+against the numpy reference in :mod:`paddlecatch.control.references` and
+:func:`paddlecatch.control.tracking.track_step`.
 """
 
 from __future__ import annotations
@@ -16,16 +17,16 @@ import numpy as np
 from paddlecatch.ball.params import PhysicsConfig
 from paddlecatch.control.config import ControllerConfig
 from paddlecatch.control.phases import Phase
+from paddlecatch.control import kernels as K
 from paddlecatch.control.references import (
     BallStopReference,
     InterceptSpline,
     TipReference,
-    at_midstep,
     decelerate_reference,
     normalize,
 )
 from paddlecatch.control.splines import smoothstep5
-from paddlecatch.control.tracking import ArmKinematics, track_step
+from paddlecatch.control.tracking import ArmKinematics
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,7 @@ class Catcher:
     _n_prev: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
     _hold_p: np.ndarray | None = None
     _behaviour_t: float | None = None
+    _work: tuple = field(default_factory=lambda: K.new_work(), repr=False)
 
     @property
     def face(self) -> int:
@@ -91,9 +93,14 @@ class Catcher:
         self._update_phase(t, p_ball)
         if self.phase in (Phase.WAITING, Phase.FROZEN) or self.arm_stopped_t is not None:
             return np.zeros(7)
-        ref = self._reference(t, arm, p_ball[None], v_ball[None])
-        res = track_step(arm, q[None], ref, self.q_rest, self.length_scale, self.controller.gains)
-        return res.dq[0] * self._stop_scale(t)
+        ref = self._reference(t, arm, p_ball, v_ball)
+        g = self.controller.gains
+        dq, J5, e_p, e_n = np.empty(7), np.empty((5, 7)), np.empty(3), np.empty(3)
+        K.track_into(arm.p_world_tip[0], arm.R_world_face[0], arm.J_world_tip[0], q,
+                     ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], self.q_rest,
+                     self.length_scale, g.k_position, g.k_normal, g.k_null, g.damping,
+                     self._work, J5, dq, e_p, e_n)
+        return dq * self._stop_scale(t)
 
     # -- phases ---------------------------------------------------------------------------
 
@@ -130,23 +137,32 @@ class Catcher:
     # -- references -----------------------------------------------------------------------
 
     def _reference(self, t: float, arm: ArmKinematics, p_ball, v_ball) -> TipReference:
+        """The tick's tip reference, from the compiled kernels (batch-of-one arrays)."""
         dt = self.physics.dt
+        out = tuple(np.empty(3) for _ in range(4))
         if self.phase == Phase.INTERCEPT:
-            return at_midstep(self.targets.spline.at, t, dt)
+            sp = self.targets.spline
+            K.spline_into(t, dt, sp.t0[0], sp.t_c[0], sp.coeffs[0], sp.n0[0], sp.axis[0],
+                          sp.angle[0], *out)
+            return TipReference(*(x[None] for x in out))
         ctrl = self.controller
-        ball_ref = self.targets.ball_ref.at(t)
+        br = self.targets.ball_ref
+        ball_ref = tuple(np.empty(3) for _ in range(3))
+        K.stop_into(t, br.t_c[0], br.slowdown[0], br.p_c[0], br.v_c[0], br.a_c[0], *ball_ref)
         if self.phase == Phase.LEVEL_AND_HOLD and ctrl.after in ("roll", "toss"):
-            special = self._behaviour_reference(t, arm, p_ball, v_ball, ball_ref)
+            special = self._behaviour_reference(t, arm, p_ball[None], v_ball[None],
+                                                tuple(x[None] for x in ball_ref))
             if special is not None:
                 return special
-        ref = decelerate_reference(
-            p_ball, v_ball, ball_ref, self.targets.ball_ref.n_c, self._n_prev,
-            self.physics.g_world, self.standoff, dt, ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor,
-            ctrl.feedback_weight(t - self.targets.t_c), ctrl.max_normal_rate,
+        K.decelerate_into(
+            p_ball, v_ball, *ball_ref, br.n_c[0], self._n_prev[0], self.physics.g_world,
+            self.standoff, dt, ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor,
+            K.feedback_weight(t - self.targets.t_c, ctrl.feedback_ramp), ctrl.max_normal_rate, *out,
         )
+        ref = TipReference(*(x[None] for x in out))
         self._n_prev = ref.n_d
         if self.phase == Phase.LEVEL_AND_HOLD and self.stop_started_t is None:
-            self._watch_rest(t, arm, v_ball)
+            self._watch_rest(t, arm, v_ball[None])
         return ref
 
     def _watch_rest(self, t: float, arm: ArmKinematics, v_ball: np.ndarray) -> None:

@@ -24,7 +24,7 @@ from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.system import CatchSystem
 
 
-@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
     hold_time, disc_radius, stage1_only, skip_wait,

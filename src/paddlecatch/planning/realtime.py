@@ -6,9 +6,10 @@ fewer ticks:
 
 1. the compiled ball path and the same candidates and references;
 2. **coarse**: stage 1 only (the intercept's checks and its condition number
-   need nothing later) for every ``coarse_stride``-th candidate, in parallel;
-3. **fine**: stage 1 for every candidate within ``coarse_stride - 1`` of the
-   ``refine_count`` best coarse ones;
+   need nothing later) for every 6th candidate, in parallel;
+3. **fine**: stage 1 for every candidate within 5 of the 3 best coarse ones
+   (the condition number varies smoothly along the path; more levels cost more
+   in thread launches than they save in ticks);
 4. **lazy stage 2**: whole rollouts of the evaluated candidates in order of
    condition number, two at a time, until one passes every check - exact, since
    the condition number depends on stage 1 alone;
@@ -54,16 +55,18 @@ def _stage1_kappa(system, q0, t0, cands, spline, ball_ref, rows) -> np.ndarray:
     return kappa
 
 
-def _neighbours(best: np.ndarray, radius: int, n: int) -> np.ndarray:
-    offsets = np.arange(-radius, radius + 1)
-    return np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1))
-
-
 def plan_realtime(
     system: CatchSystem, ball: BallState, t_now: float = 0.0, q_now: np.ndarray | None = None,
-    coarse_stride: int = 4, refine_count: int = 3,
+    strides: tuple[int, ...] = (6, 1), keep: tuple[int, ...] = (3,),
 ) -> PlanResult:
-    """Plan an intercept for ``ball`` at ``t_now`` [s] (arm at rest at ``q_now``)."""
+    """Plan an intercept for ``ball`` at ``t_now`` [s] (arm at rest at ``q_now``).
+
+    Args:
+        strides: candidate spacing of each search level (the first is the
+            coarse pass, the last must be 1).
+        keep: how many of the best candidates of each level seed the next,
+            whose window spans +- (previous stride - current stride).
+    """
     tic = time.perf_counter()
     q0 = system.q_start if q_now is None else np.asarray(q_now, float)
     path = predict_flight_fast(ball, system.planner.horizon, system.physics)
@@ -77,19 +80,24 @@ def plan_realtime(
         tip0 = system.robot.tip_pose(q0)
         spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world)
         kappa = np.full(n, np.nan)  # nan: not evaluated yet
-        coarse = np.unique(np.r_[np.arange(0, n, coarse_stride), n - 1])
-        kappa[coarse] = _stage1_kappa(system, q0, t_now, cands, spline, ball_ref, coarse)
-        finite = coarse[np.isfinite(kappa[coarse])]
-        if len(finite):
-            best = finite[np.argsort(kappa[finite])[:refine_count]]
-            fine = _neighbours(best, coarse_stride - 1, n)
-            fine = fine[np.isnan(kappa[fine])]
-            if len(fine):
-                kappa[fine] = _stage1_kappa(system, q0, t_now, cands, spline, ball_ref, fine)
+
+        def evaluate(rows: np.ndarray) -> None:
+            rows = rows[np.isnan(kappa[rows])]
+            if len(rows):
+                kappa[rows] = _stage1_kappa(system, q0, t_now, cands, spline, ball_ref, rows)
+
+        evaluate(np.unique(np.r_[np.arange(0, n, strides[0]), n - 1]))
+        for level, stride in enumerate(strides[1:]):
+            finite = np.flatnonzero(np.isfinite(kappa))
+            if not len(finite):
+                break
+            best = finite[np.argsort(kappa[finite], kind="stable")[:keep[min(level, len(keep) - 1)]]]
+            radius = strides[level] - stride
+            offsets = np.arange(-radius, radius + 1, stride)
+            evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
         plan, tried = _lazy_stage2(system, q0, t_now, cands, spline, ball_ref, kappa)
         if plan is None and np.isnan(kappa).any():  # never call unreachable on a shortcut
-            rest = np.flatnonzero(np.isnan(kappa))
-            kappa[rest] = _stage1_kappa(system, q0, t_now, cands, spline, ball_ref, rest)
+            evaluate(np.flatnonzero(np.isnan(kappa)))
             plan, more = _lazy_stage2(system, q0, t_now, cands, spline, ball_ref, kappa, tried)
             tried += more
         counts["stage1_rollouts"] = int(np.sum(~np.isnan(kappa)))
