@@ -9,6 +9,7 @@ and the failing seeds with their reasons.
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import sys
 import time
@@ -68,8 +69,10 @@ def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = 
     seeds = list(range(seed, seed + n))
     start = time.perf_counter()
     results = []
-    with ProcessPoolExecutor(max_workers=jobs, initializer=_init,
-                             initargs=(robot, slowdown)) as pool:
+    # spawn, not fork: the compiled planner runs its own threads, which a fork would not carry
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, initializer=_init, initargs=(robot, slowdown),
+                             mp_context=context) as pool:
         for i, res in enumerate(pool.map(run_seed, seeds, chunksize=1), start=1):
             results.append(res)
             if progress:
