@@ -50,3 +50,14 @@ def test_velocity_matched_at_first_contact(demo):
 def test_ball_never_penetrates_the_paddle_or_ground(demo, system):
     ep, _ = demo
     assert np.all(ep.ball_pos[:, 2] >= system.physics.ball_radius - 1e-12)
+
+
+def test_panda_profile_never_exceeds_a_limit_and_says_why(panda_system):
+    for name in ("drop-down", "side"):
+        ep = run_episode(panda_system, get_scenario(name))
+        s = summarize(ep)
+        assert s["outcome"] in ("caught", "infeasible"), s["reason"]
+        for kind, usage in s["limits"].items():
+            assert usage["ratio"] <= 1.0, (name, kind, usage)
+        if s["outcome"] == "infeasible":
+            assert "velocity limit" in s["reason"] and "m/s" in s["reason"]

@@ -24,6 +24,7 @@ from paddlecatch.ball.physics import ContactEvent, Disc
 from paddlecatch.ball.scenarios import Scenario
 from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
+from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.phases import Phase
 from paddlecatch.control.tracking import ArmKinematics
 from paddlecatch.planning.intercept import PlanResult
@@ -135,6 +136,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     catcher = Catcher(
         system.controller, physics, system.q_start, system.length_scale, system.standoff,
         system.planner.workspace_radius, targets,
+        limiter=JointLimiter(system.profile.limits, dt) if system.profile.enforce_limits else None,
     )
     face = np.array([float(catcher.face)])
     duration = _duration(system, plan) if max_duration is None else max_duration

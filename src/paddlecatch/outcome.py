@@ -3,6 +3,8 @@
 Outcomes:
 
 * ``unreachable``: stage 0 found no intercept (the reason says which check failed);
+* ``infeasible``: (``panda`` profile) the ideal arm could catch it, but not within
+  Franka's limits (the reason names the binding limit);
 * ``missed``: a plan existed but the ball never touched the paddle;
 * ``caught``: after first contact the ball never leaves the paddle for more than
   20 ms, never touches the ground, and at the end of the recording - which runs
@@ -69,7 +71,7 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
     """(outcome, reason, details) of an episode."""
     dt = ep.system.physics.dt
     if ep.plan.plan is None:
-        return "unreachable", ep.plan.reason, {}
+        return ("infeasible" if ep.plan.infeasible else "unreachable"), ep.plan.reason, {}
     first = first_contact_index(ep)
     if first is None:
         return "missed", "the ball never touched the paddle", {}

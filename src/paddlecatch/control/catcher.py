@@ -26,6 +26,7 @@ from paddlecatch.control.references import (
     normalize,
 )
 from paddlecatch.control.splines import smoothstep5
+from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.tracking import ArmKinematics
 
 
@@ -77,6 +78,8 @@ class Catcher:
     _hold_p: np.ndarray | None = None
     _behaviour_t: float | None = None
     _work: tuple = field(default_factory=lambda: K.new_work(), repr=False)
+    limiter: JointLimiter | None = None
+    _ramp_done: bool = False
 
     @property
     def face(self) -> int:
@@ -91,8 +94,19 @@ class Catcher:
             p_ball, v_ball: (3,) measured ball state [m, m/s].
         """
         self._update_phase(t, p_ball)
-        if self.phase in (Phase.WAITING, Phase.FROZEN) or self.arm_stopped_t is not None:
-            return np.zeros(7)
+        if self.phase in (Phase.WAITING, Phase.FROZEN) or self._ramp_done:
+            dq_des = np.zeros(7)
+        else:
+            dq_des = self._track(t, q, arm, p_ball, v_ball)
+        dq = dq_des if self.limiter is None else self.limiter(dq_des, q)
+        resting = self.limiter is None or self.limiter.at_rest
+        if self._ramp_done and resting and self.arm_stopped_t is None:
+            self.arm_stopped_t = t
+        if self.phase == Phase.FROZEN and self.limiter is None:
+            return np.zeros(7)  # the ideal arm freezes at once; a Panda brakes within limits
+        return dq
+
+    def _track(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
         ref = self._reference(t, arm, p_ball, v_ball)
         g = self.controller.gains
         dq, J5, e_p, e_n = np.empty(7), np.empty((5, 7)), np.empty(3), np.empty(3)
@@ -130,7 +144,7 @@ class Catcher:
             return 1.0
         s = (t - self.stop_started_t) / max(self.controller.stop_duration, 1e-9)
         if s >= 1.0:
-            self.arm_stopped_t = t
+            self._ramp_done = True
             return 0.0
         return float(1.0 - smoothstep5(np.array(s))[0])
 

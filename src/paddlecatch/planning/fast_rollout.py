@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from paddlecatch.control import kernels as K
+from paddlecatch.control.limiter import limit_arrays, limit_command
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.system import CatchSystem
@@ -27,7 +28,7 @@ from paddlecatch.planning.system import CatchSystem
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
-    hold_time, disc_radius, stage1_only, skip_wait,
+    hold_time, disc_radius, stage1_only, skip_wait, enforce, lim,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c,
 ):
     Rp, pp, R7, p7 = kin
@@ -53,6 +54,7 @@ def _rollouts(
         p_d, v_d, n_d, w_d = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
         p_ref, v_ref, a_ref = np.empty(3), np.empty(3), np.empty(3)
         v_spline_c = np.empty(3)
+        v_lim, a_lim, dq_lim, a_new = np.zeros(7), np.zeros(7), np.empty(7), np.empty(7)
         n_prev = n_c[b].copy()
         p_prev = np.zeros(3)
         v_cmd_prev = np.zeros(3)
@@ -76,6 +78,11 @@ def _rollouts(
                 n_prev[:] = n_d
             K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
                          k_p, k_n, k_0, mu, work, J5, dq, e_p, e_n)
+            if enforce:  # the joint-limit filter of the panda profile
+                limit_command(dq, q, v_lim, a_lim, lim, dt, dq_lim, a_new)
+                dq[:] = dq_lim
+                v_lim[:] = dq_lim
+                a_lim[:] = a_new
             ep = np.sqrt(e_p[0] ** 2 + e_p[1] ** 2 + e_p[2] ** 2)
             en = np.arcsin(min(np.sqrt(e_n[0] ** 2 + e_n[1] ** 2 + e_n[2] ** 2), 1.0))
             max_pos[b] = max(max_pos[b], ep)
@@ -125,6 +132,7 @@ def fast_rollout(
         system.physics.dt, float(t0), system.physics.g_world, system.standoff,
         (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp, ctrl.max_normal_rate),
         system.planner.hold_time, system.robot.paddle.radius, stage1_only, skip_wait,
+        system.profile.enforce_limits, limit_arrays(system.profile.limits),
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),

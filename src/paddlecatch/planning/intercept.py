@@ -76,6 +76,8 @@ class PlanResult:
         counts: how many candidates each check kept or rejected.
         planning_ms: wall time of the planner [ms].
         path: (N, 9) predicted ball path [p, v, a] from ``t_now``.
+        infeasible: no plan because of the robot's limits: the ideal arm could
+            catch this ball (the reason names the binding limit).
     """
 
     plan: InterceptPlan | None
@@ -83,6 +85,7 @@ class PlanResult:
     counts: dict[str, int]
     planning_ms: float
     path: np.ndarray = field(repr=False)
+    infeasible: bool = False
 
     @property
     def reachable(self) -> bool:

@@ -22,6 +22,7 @@ The agreement with the exhaustive search is a unit test
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -34,6 +35,8 @@ from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import PlanResult, _reason, accept, make_plan
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.robot.kinematics import condition_numbers
+from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
+from paddlecatch.robot.profiles import get_profile
 
 LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
 
@@ -103,7 +106,33 @@ def plan_realtime(
         counts["stage1_rollouts"] = int(np.sum(~np.isnan(kappa)))
         counts["stage1_passed"] = int(np.sum(np.isfinite(kappa)))
         counts["whole_rollouts"] = tried
-    return PlanResult(plan, _why(plan, counts), counts, 1e3 * (time.perf_counter() - tic), path)
+    reason, infeasible = _why(plan, counts), False
+    if plan is None and n and system.profile.enforce_limits:
+        binding = binding_limit(system, ball, t_now, q0)
+        if binding:
+            reason, infeasible = binding, True
+    return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
+
+
+def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.ndarray) -> str:
+    """Why a limited arm cannot catch a ball the ideal arm can: the limit it would
+    break, in words ("" when the ideal arm cannot catch it either)."""
+    ideal = dataclasses.replace(system, profile=get_profile("ideal"))
+    result = plan_realtime(ideal, ball, t_now, q0)
+    plan = result.plan
+    if plan is None:
+        return ""
+    rollout = fast_rollout(ideal, q0, t_now, np.array([float(plan.face)]), plan.spline, plan.ball_ref)
+    ratios = rollout.max_joint_speed[0] / system.profile.limits.dq_max
+    j = int(np.argmax(ratios))
+    speed = float(np.linalg.norm(plan.v_ball))
+    direction = plan.v_ball / max(speed, 1e-9)
+    cart = FRANKA_CARTESIAN_LIMITS.v_trans
+    return (f"infeasible within Franka's limits: the best intercept (t = {plan.t_c:.3f} s) needs "
+            f"the paddle at {speed:.2f} m/s along ({direction[0]:+.2f}, {direction[1]:+.2f}, "
+            f"{direction[2]:+.2f}) (Cartesian limit {cart} m/s), and {JOINT_NAMES[j]} at "
+            f"{rollout.max_joint_speed[0, j]:.2f} rad/s, {ratios[j]:.1f}x its "
+            f"{system.profile.limits.dq_max[j]} rad/s velocity limit")
 
 
 def _why(plan, counts: dict) -> str:

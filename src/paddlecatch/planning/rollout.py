@@ -21,6 +21,7 @@ from paddlecatch.control.references import (
     at_midstep,
     decelerate_reference,
 )
+from paddlecatch.control.limiter import limit_arrays, limit_command
 from paddlecatch.control.tracking import track_step
 from paddlecatch.planning.system import CatchSystem
 
@@ -91,6 +92,8 @@ def rollout(
     p_prev = np.zeros((B, 3))
     n_prev_cmd = np.zeros((B, 3))
     spline_v_c = spline.at(spline.t_c).v_d
+    limits = limit_arrays(system.profile.limits) if system.profile.enforce_limits else None
+    v_lim, a_lim = np.zeros((B, 7)), np.zeros((B, 7))
     for k in range(int(k_end.max()) + 1):
         rows = np.flatnonzero(k_end >= k)
         t = t0 + k * dt
@@ -108,6 +111,11 @@ def rollout(
         ref = _where(stage1, ref1, ref2)
         n_prev[rows] = np.where(stage1[:, None], n_prev[rows], ref2.n_d)
         res = track_step(arm, q[rows], ref, system.q_start, system.length_scale, gains)
+        if limits is not None:  # the panda profile's joint-limit filter, row by row
+            for i, r in enumerate(rows):
+                dq_out, a_out = np.empty(7), np.empty(7)
+                limit_command(res.dq[i], q[r], v_lim[r], a_lim[r], limits, dt, dq_out, a_out)
+                res.dq[i], v_lim[r], a_lim[r] = dq_out, dq_out, a_out
         e_p = np.linalg.norm(res.e_p, axis=1)
         e_n = np.arcsin(np.clip(np.linalg.norm(res.e_n, axis=1), 0.0, 1.0))
         out.max_position_error[rows] = np.maximum(out.max_position_error[rows], e_p)

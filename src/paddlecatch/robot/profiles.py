@@ -1,9 +1,9 @@
 """Robot profiles: which limits the planner and controller enforce.
 
 * ``ideal``: the seed report's arm - limits are not enforced, only reported.
-* ``panda``: Franka's published limits hold for the whole motion (a later
-  issue; registered here so that the CLI lists it and says it is not yet
-  available).
+* ``panda``: Franka's published limits (position, velocity, acceleration,
+  jerk) hold for the whole motion, in planning and in control: every joint
+  command passes :mod:`paddlecatch.control.limiter`.
 """
 
 from __future__ import annotations
@@ -36,9 +36,13 @@ PROFILES: dict[str, RobotProfile] = {
         "ideal", False, FRANKA_PANDA_LIMITS,
         "the seed report's arm: Franka's limits are reported, not enforced",
     ),
+    "panda": RobotProfile(
+        "panda", True, FRANKA_PANDA_LIMITS,
+        "a real Panda: Franka's position, velocity, acceleration and jerk limits enforced",
+    ),
 }
 
-PLANNED_PROFILES = {"panda": "Franka's limits enforced (not implemented yet)"}
+PLANNED_PROFILES: dict[str, str] = {}
 
 
 def get_profile(name: str) -> RobotProfile:
