@@ -23,10 +23,19 @@ _SYSTEM = None
 
 
 def _init(robot: str, slowdown: float | None) -> None:
+    """Worker setup: one compiled-kernel thread per process (the processes already
+    fill the cores), and a warm-up plan so no throw's planning time includes
+    loading the compiled kernels."""
     global _SYSTEM
-    from paddlecatch.configure import build_system
+    import numba
 
+    from paddlecatch.ball.scenarios import get_scenario
+    from paddlecatch.configure import build_system
+    from paddlecatch.planning.realtime import plan_realtime
+
+    numba.set_num_threads(1)
     _SYSTEM = build_system(robot, slowdown)
+    plan_realtime(_SYSTEM, get_scenario("side").initial_state())
 
 
 def run_seed(seed: int) -> dict:
