@@ -42,7 +42,8 @@ def test_fk_and_track_match_numpy(system):
         res = track_step(arm, q[None], ref, system.q_start, system.length_scale, g)
         J5, dq, e_p, e_n = np.empty((5, 7)), np.empty(7), np.empty(3), np.empty(3)
         K.track_into(p, R, J, q, ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], system.q_start,
-                     system.length_scale, g.k_position, g.k_normal, g.k_null, g.damping, work,
+                     system.length_scale, g.k_position, g.k_normal, g.k_null, g.damping,
+                     np.asarray(g.joint_scale, dtype=float), work,
                      J5, dq, e_p, e_n)
         assert np.allclose(dq, res.dq[0], atol=1e-9)
         assert np.allclose(J5, res.J_task[0], atol=1e-12)

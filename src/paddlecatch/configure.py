@@ -39,6 +39,11 @@ def build_system(
     if after is not None:
         ctrl_fields["after"] = after
     controller = dataclasses.replace(ControllerConfig(), **ctrl_fields)
+    if profile.enforce_limits:  # share the motion out by what each joint can do
+        ddq_max = profile.limits.ddq_max
+        gains = dataclasses.replace(controller.gains,
+                                    joint_scale=tuple(float(x) for x in ddq_max / ddq_max.mean()))
+        controller = dataclasses.replace(controller, gains=gains)
     paddle = PaddleGeometry(**overrides.get("paddle", {}))
     return CatchSystem(robot=RobotModel(paddle=paddle), physics=physics,
                        controller=controller, profile=profile)

@@ -32,6 +32,8 @@ from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
 
 NO_PLAN_DURATION = 2.5
+REPLAN_RETRY = 0.01  # s between replan attempts while none succeeds
+MAX_REPLAN_TRIES = 40  # replan attempts per episode, successful or not
 _FK_WORK = K.new_work()
 
 
@@ -56,6 +58,8 @@ class Episode:
             in the face plane [m] (NaN when not touching).
         plan: the stage-0 result; scenario; system; face: +1 / -1.
         arm_stopped_t, frozen_t: when the arm stopped / froze [s] (or None).
+        replans: the replans after unplanned separations, in order: each
+            ``(t, PlanResult)`` with t the time it was made [s].
     """
 
     t: np.ndarray
@@ -80,6 +84,7 @@ class Episode:
     face: int = 1
     arm_stopped_t: float | None = None
     frozen_t: float | None = None
+    replans: tuple = ()
 
     ARRAYS = (
         "t", "q", "dq", "tip_pos", "tip_vel", "tip_rot", "ball_pos", "ball_vel", "ball_spin",
@@ -117,6 +122,7 @@ class _Recorder:
 
 
 def _duration(system: CatchSystem, plan: PlanResult) -> float:
+    """Recording length for a plan made at t = 0 [s] (a replan at t extends it to t + this)."""
     ctrl = system.controller
     if plan.plan is None:
         return NO_PLAN_DURATION
@@ -124,24 +130,32 @@ def _duration(system: CatchSystem, plan: PlanResult) -> float:
     return p.t_c + p.slowdown + ctrl.level_timeout + ctrl.stop_duration + ctrl.record_after_stop + 0.6
 
 
+def _targets(plan: PlanResult) -> CatchTargets | None:
+    if plan.plan is None:
+        return None
+    p = plan.plan
+    return CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref, p.match)
+
+
 def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None) -> Episode:
     """Plan and simulate one catch of ``scenario`` (deterministic)."""
     physics, dt = system.physics, system.physics.dt
     ball = scenario.initial_state()
     plan = plan_realtime(system, ball, 0.0)
-    targets = None
-    if plan.plan is not None:
-        p = plan.plan
-        targets = CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref)
+    max_replans = system.planner.max_replans
     catcher = Catcher(
         system.controller, physics, system.q_start, system.length_scale, system.standoff,
-        system.planner.workspace_radius, targets,
+        system.planner.workspace_radius, _targets(plan),
         limiter=JointLimiter(system.profile.limits, dt) if system.profile.enforce_limits else None,
+        paddle_radius=system.robot.paddle.radius, replan_enabled=max_replans > 0,
     )
     face = np.array([float(catcher.face)])
     duration = _duration(system, plan) if max_duration is None else max_duration
     steps = int(round(duration / dt))
-    rec = _Recorder(steps + 1)
+    capacity = steps + (0 if max_duration is not None else
+                        int(round(max_replans * (NO_PLAN_DURATION + 1.0) / dt)))
+    rec = _Recorder(capacity + 1)
+    replans = []
     q = system.q_start.copy()
     arm = _fk(system, q, face[0])
     paddle = system.robot.paddle
@@ -149,8 +163,27 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
             tip_rot=arm.R_world_face[0], ball_pos=ball.p_world, ball_vel=ball.v_world,
             ball_spin=ball.w_world, phase=int(catcher.phase), contact_offset=np.nan,
             paddle_gap=np.inf)
-    for k in range(steps):
+    k = 0
+    last_try = -np.inf
+    while k < steps:
         t = k * dt
+        if catcher.needs_replan and t - last_try >= REPLAN_RETRY - 1e-9:
+            n_ok = sum(r.plan is not None for _, r in replans)
+            if n_ok < max_replans and len(replans) < MAX_REPLAN_TRIES:
+                # plan from the ball's state now and the arm's motion; until a plan is
+                # found the arm brakes and the replan is tried again REPLAN_RETRY later
+                dq_now, ddq_now = catcher.arm_state
+                new = plan_realtime(system, ball, t, q, dq_now=dq_now, ddq_now=ddq_now,
+                                    face=catcher.face)
+                replans.append((t, new))
+                last_try = t
+                catcher.retarget(t, _targets(new))
+                if max_duration is None:  # t_c is absolute: the duration is an end time
+                    t_end = _duration(system, new) if new.plan else t + 1.0
+                    steps = min(max(steps, int(round(t_end / dt))), capacity)
+            else:
+                catcher.needs_replan = False
+                catcher.replan_enabled = False
         dq = catcher.tick(t, q, arm, ball.p_world, ball.v_world)
         q = q + dt * dq
         new_arm = _fk(system, q, face[0])
@@ -171,11 +204,12 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
             contact_offset=_offset(ball.p_world, disc) if touching else np.nan,
             paddle_gap=step.paddle_gap_raw,
         )
-        if _finished(catcher, (k + 1) * dt, system):
+        k += 1
+        if _finished(catcher, k * dt, system):
             break
     return Episode(**rec.finish(), plan=plan, scenario=scenario, system=system,
                    face=catcher.face, arm_stopped_t=catcher.arm_stopped_t,
-                   frozen_t=catcher.frozen_t)
+                   frozen_t=catcher.frozen_t, replans=tuple(replans))
 
 
 def _fk(system: CatchSystem, q: np.ndarray, face: float) -> ArmKinematics:

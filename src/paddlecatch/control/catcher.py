@@ -37,6 +37,9 @@ class CatchTargets:
     Attributes:
         t_start: start of stage 1 [s]; t_c: intercept time [s]; face: +1 / -1;
         spline: stage-1 reference; ball_ref: stage-2 ball reference (batch of one).
+        match: fraction of the ball's velocity the paddle has at contact (< 1: a
+            partial match; the ball is expected to bounce, and while it is off
+            the paddle the arm brakes instead of chasing it).
     """
 
     t_start: float
@@ -44,6 +47,7 @@ class CatchTargets:
     face: int
     spline: InterceptSpline
     ball_ref: BallStopReference
+    match: float = 1.0
 
     @property
     def t_rest(self) -> float:
@@ -80,6 +84,12 @@ class Catcher:
     _work: tuple = field(default_factory=lambda: K.new_work(), repr=False)
     limiter: JointLimiter | None = None
     _ramp_done: bool = False
+    paddle_radius: float = 0.09
+    replan_enabled: bool = False
+    needs_replan: bool = False
+    _separated_ticks: int = 0
+    _dq_last: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    _ddq_last: np.ndarray = field(default_factory=lambda: np.zeros(7))
 
     @property
     def face(self) -> int:
@@ -94,17 +104,67 @@ class Catcher:
             p_ball, v_ball: (3,) measured ball state [m, m/s].
         """
         self._update_phase(t, p_ball)
-        if self.phase in (Phase.WAITING, Phase.FROZEN) or self._ramp_done:
+        braking = (self.targets is not None and self.targets.match < 1.0
+                   and self.phase in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD)
+                   and self._separated_ticks > 0)
+        if self.phase in (Phase.WAITING, Phase.FROZEN) or self._ramp_done or braking:
             dq_des = np.zeros(7)
         else:
             dq_des = self._track(t, q, arm, p_ball, v_ball)
         dq = dq_des if self.limiter is None else self.limiter(dq_des, q)
+        self._ddq_last = (dq - self._dq_last) / self.physics.dt
+        self._dq_last = np.array(dq, dtype=float)
+        if self.replan_enabled:
+            self._watch_separation(t, arm, p_ball)
         resting = self.limiter is None or self.limiter.at_rest
         if self._ramp_done and resting and self.arm_stopped_t is None:
             self.arm_stopped_t = t
         if self.phase == Phase.FROZEN and self.limiter is None:
             return np.zeros(7)  # the ideal arm freezes at once; a Panda brakes within limits
         return dq
+
+    # -- bounces and replanning ---------------------------------------------------------
+
+    SEPARATION_GAP = 0.003  # m between ball and face that counts as "off the paddle"
+    SEPARATION_TICKS = 3  # consecutive ticks off the paddle before a replan is asked for
+
+    @property
+    def arm_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The last command (joint velocity [rad/s]) and its rate [rad/s^2]: the state
+        a replan starts from."""
+        return self._dq_last.copy(), self._ddq_last.copy()
+
+    def _watch_separation(self, t: float, arm: ArmKinematics, p_ball: np.ndarray) -> None:
+        """After the planned contact, ask for a replan (``needs_replan``) when the
+        ball has been off the paddle - bounced, or rolled over the rim - for
+        ``SEPARATION_TICKS`` ticks."""
+        if self.targets is None or self.phase not in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD):
+            self._separated_ticks = 0
+            return
+        if self.stop_started_t is not None or self._behaviour_t is not None:
+            return  # letting go on purpose (drop / roll / toss), or stopping
+        rel = p_ball - arm.p_world_tip[0]
+        n = arm.R_world_face[0, :, 2]
+        gap = rel @ n - self.standoff
+        lateral = np.linalg.norm(rel - (rel @ n) * n)
+        off = gap > self.SEPARATION_GAP or lateral > self.paddle_radius
+        self._separated_ticks = self._separated_ticks + 1 if off else 0
+        if self._separated_ticks >= self.SEPARATION_TICKS:
+            self.needs_replan = True
+
+    def retarget(self, t: float, targets: CatchTargets | None) -> None:
+        """Follow a new plan from tick ``t`` on (a replan after a bounce). With
+        ``None`` (nothing reachable yet) the arm brakes and the replan stays
+        requested (``needs_replan``), to be tried again."""
+        self.needs_replan = targets is None
+        self._separated_ticks = 0
+        self.targets = targets
+        self.stop_started_t = self.rest_since_t = self._behaviour_t = None
+        self._ramp_done = False
+        if targets is None:
+            self.phase = Phase.WAITING
+            return
+        self.phase = Phase.INTERCEPT if t < targets.t_c else Phase.DECELERATE
 
     def _track(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
         ref = self._reference(t, arm, p_ball, v_ball)
@@ -113,6 +173,7 @@ class Catcher:
         K.track_into(arm.p_world_tip[0], arm.R_world_face[0], arm.J_world_tip[0], q,
                      ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], self.q_rest,
                      self.length_scale, g.k_position, g.k_normal, g.k_null, g.damping,
+                     np.asarray(g.joint_scale, dtype=float),
                      self._work, J5, dq, e_p, e_n)
         return dq * self._stop_scale(t)
 

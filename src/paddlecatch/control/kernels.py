@@ -76,9 +76,9 @@ def fk_into(q, Rp, pp, R7, p7, face, work, p_tip, R_face, J):
 
 @njit(**JIT)
 def track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
-               k_p, k_n, k_0, mu, work, J5, dq, e_p, e_n):
+               k_p, k_n, k_0, mu, d, work, J5, dq, e_p, e_n):
     """Fill the task Jacobian J5 (5, 7), the command dq (7,) and the errors
-    e_p = p_d - p, e_n = n x n_d; see :mod:`paddlecatch.control.solve`."""
+    e_p = p_d - p, e_n = n x n_d; see :mod:`paddlecatch.control.solve` (d: (7,) joint scale)."""
     Js, A, Lc, x, rhs, y, z0 = work[5], work[6], work[7], work[8], work[9], work[10], work[11]
     for k in range(7):
         for r in range(3):
@@ -109,7 +109,7 @@ def track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
         for j in range(i + 1):
             acc = 0.0
             for k in range(7):
-                acc += Js[i, k] * Js[j, k]
+                acc += Js[i, k] * Js[j, k] * d[k] * d[k]
             A[i, j] = acc
         A[i, i] += mu * mu
     # Cholesky of the symmetric positive-definite A (lower triangle), then two solves
@@ -130,10 +130,10 @@ def track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
             s -= Lc[k, i] * y[k]
         y[i] = s / Lc[i, i]
     for k in range(7):
-        acc = z0[k]
+        acc = 0.0
         for i in range(5):
             acc += Js[i, k] * y[i]
-        dq[k] = acc
+        dq[k] = z0[k] + d[k] * d[k] * acc
 
 
 @njit(**JIT)

@@ -11,8 +11,14 @@ only the two tip-frame components perpendicular to n are commanded).
 Solve (with S = diag(1/L, 1/L, 1/L, 1, 1) the weighting that makes the
 position rows commensurate with the angular ones, L the characteristic length):
 
-    J_s = S J,   J# = J_s^T (J_s J_s^T + mu^2 I)^-1
-    dq  = J# S x_dot_r + (I - J# J_s) k_0 (q_0 - q)
+    J_s = S J D,   J# = J_s^T (J_s J_s^T + mu^2 I)^-1
+    dq  = D J# (S x_dot_r - S J z_0) + z_0,   z_0 = k_0 (q_0 - q)
+
+with D = diag(d) a joint scaling: the solution minimises sum_i (dq_i / d_i)^2
+among those that meet the task. ``d`` = 1 is the plain least-norm solution (the
+``ideal`` profile); the ``panda`` profile uses d proportional to Franka's
+velocity limits, so the motion is shared out in proportion to what each joint
+can do (joints 5-7 may turn 20 % faster than 1-4).
 
 The damping mu keeps dq bounded near singularities (at the price of a
 tracking error, which the planner watches for).
@@ -43,12 +49,17 @@ class SolverGains:
     k_normal: float = 500.0
     k_null: float = 2.0
     damping: float = 0.01
+    joint_scale: tuple[float, ...] = (1.0,) * 7
 
     def __post_init__(self) -> None:
         for name in ("k_position", "k_normal", "k_null", "damping"):
             value = getattr(self, name)
             if not (np.isfinite(value) and 0.0 <= value <= 1000.0):
                 raise ConfigError(f"controller.{name}", f"got {value!r}", "[0, 1000]")
+        d = np.asarray(self.joint_scale, dtype=float)
+        if d.shape != (7,) or not (np.all(np.isfinite(d)) and np.all(d > 0.0)):
+            raise ConfigError("controller.joint_scale", f"got {self.joint_scale!r}",
+                              "seven positive numbers")
 
 
 def task_jacobian(J_world_tip: np.ndarray, R_world_face: np.ndarray) -> np.ndarray:
@@ -96,12 +107,14 @@ def solve_weighted(
         length_scale: L [m] dividing the position rows.
     """
     scale = np.array([1.0 / length_scale] * 3 + [1.0, 1.0])
+    d = np.asarray(gains.joint_scale, dtype=float)
     Js = J_task * scale[None, :, None]
+    Jd = Js * d[None, None, :]
     xs = x_dot * scale
-    A = Js @ Js.transpose(0, 2, 1)
+    A = Jd @ Jd.transpose(0, 2, 1)
     A[:, range(5), range(5)] += gains.damping**2
-    # J# y = Js^T A^-1 y for the task, and the null-space projector I - J# Js.
+    # the task through the scaled pseudo-inverse, the null-space pull outside it
     z0 = gains.k_null * (q_rest - q)
     rhs = xs - np.einsum("bij,bj->bi", Js, z0)
     y = np.linalg.solve(A, rhs[..., None])[..., 0]
-    return np.einsum("bji,bj->bi", Js, y) + z0
+    return d * np.einsum("bji,bj->bi", Jd, y) + z0

@@ -123,19 +123,26 @@ class CandidateSet(NamedTuple):
     n_stop_path_rejected: int
 
 
-def make_candidates(system: CatchSystem, path: np.ndarray, t_path0: float, t_now: float) -> CandidateSet:
+def make_candidates(system: CatchSystem, path: np.ndarray, t_path0: float, t_now: float,
+                    n0: np.ndarray | None = None, face: int | None = None,
+                    min_lead_time: float | None = None) -> CandidateSet:
     """Candidates from a predicted path.
 
     Args:
         path: (N, 9) rows [p, v, a] every ``dt`` from ``t_path0`` (see
             :func:`paddlecatch.ball.physics.predict_flight`).
         t_path0: time of the first row [s]; t_now: planning time [s].
+        n0: front-face normal now (default: at the start pose); face: force
+            this face (+1 / -1; default: the one that needs less rotation).
+        min_lead_time: earliest intercept after ``t_now`` [s] (default: the
+            planner's ``min_lead_time``).
     """
     cfg = system.planner
     dt = system.physics.dt
+    lead = cfg.min_lead_time if min_lead_time is None else min_lead_time
     t = t_path0 + dt * np.arange(len(path))
     mask = in_workspace(path[:, :3], cfg.workspace_radius, cfg.min_ball_height)
-    mask &= t >= t_now + cfg.min_lead_time - 1e-9
+    mask &= t >= t_now + lead - 1e-9
     mask &= np.arange(len(path)) < first_ground_contact(path, system.physics.ball_radius)
     index = np.flatnonzero(mask)
     p, v, a = path[index, :3], path[index, 3:6], path[index, 6:9]
@@ -143,8 +150,8 @@ def make_candidates(system: CatchSystem, path: np.ndarray, t_path0: float, t_now
     keep = ~np.isnan(slowdown)
     index, p, v, a, slowdown = index[keep], p[keep], v[keep], a[keep], slowdown[keep]
     n_c = contact_normal(v, a, slowdown)
-    n0 = start_normal(system)
-    face = np.where(n_c @ n0 >= 0.0, 1.0, -1.0)
+    n0 = start_normal(system) if n0 is None else n0
+    face = np.where(n_c @ n0 >= 0.0, 1.0, -1.0) if face is None else np.full(len(n_c), float(face))
     p_tip = p - system.standoff * n_c
     cands = Candidates(index, t[index], p, v, a, slowdown, n_c, face, p_tip)
     return CandidateSet(cands, len(path), int(mask.sum()), int((~keep).sum()))
@@ -163,21 +170,34 @@ def start_times(
 
 
 def references(
-    system: CatchSystem, cands: Candidates, t0: float, p0_tip: np.ndarray, n0: np.ndarray
+    system: CatchSystem, cands: Candidates, t0: float, p0_tip: np.ndarray, n0: np.ndarray,
+    match: float = 1.0, v0_tip: np.ndarray | None = None, a0_tip: np.ndarray | None = None,
 ) -> tuple[InterceptSpline, BallStopReference]:
     """Stage-1 spline and stage-2 ball reference for each candidate.
 
     Args:
         t0: start of the motion [s]; p0_tip: (3,) tip position then [m];
         n0: (3,) front-face normal then (the back face uses -n0).
+        match: the paddle meets the ball with ``match`` times its velocity
+            (1: full velocity matching; less: the best partial match a limited
+            arm can do, which leaves ``(1 - match) |v|`` of relative speed).
+        v0_tip, a0_tip: (3,) tip velocity [m/s] and acceleration [m/s^2] at
+            ``t0`` when the arm is moving (a replan): stage 1 then starts at
+            once from that state instead of from rest.
     """
     B = len(cands)
+    moving = v0_tip is not None
+    t_start = np.full(B, float(t0)) if moving else start_times(system, cands, t0, p0_tip)
+    v_c, a_c = match * cands.v_ball, match * cands.a_ball
     spline = InterceptSpline.build(
-        start_times(system, cands, t0, p0_tip), cands.t_c, np.broadcast_to(p0_tip, (B, 3)), cands.p_tip,
-        cands.v_ball, cands.a_ball, stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown),
+        t_start, cands.t_c, np.broadcast_to(p0_tip, (B, 3)), cands.p_tip,
+        v_c, cands.a_ball if match == 1.0 else a_c,
+        match * stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown),
         cands.face[:, None] * n0, cands.n_c,
+        v0=None if not moving else np.broadcast_to(v0_tip, (B, 3)),
+        a0=None if not moving else np.broadcast_to(a0_tip, (B, 3)),
     )
     ball_ref = BallStopReference(
-        cands.t_c, cands.slowdown, cands.p_ball, cands.v_ball, cands.a_ball, cands.n_c
+        cands.t_c, cands.slowdown, cands.p_ball, v_c, cands.a_ball, cands.n_c
     )
     return spline, ball_ref

@@ -37,6 +37,9 @@ class PlannerConfig:
         normal_speed_margin: in stage 2 the tip's realised normal velocity may
             differ from the commanded one by at most this fraction of the
             stickiness, or the ball would bounce off [-].
+        max_replans: after an unplanned separation (a bounce, a ball rolling
+            off the rim) the catcher replans from the ball's state at most this
+            many times per episode (0: never) [-].
     """
 
     workspace_radius: float = 0.855
@@ -54,6 +57,7 @@ class PlannerConfig:
     normal_speed_margin: float = 0.5
     approach_time_factor: float = 2.5
     min_approach_time: float = 0.15
+    max_replans: int = 4
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

@@ -28,7 +28,7 @@ from paddlecatch.planning.system import CatchSystem
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
-    hold_time, disc_radius, stage1_only, skip_wait, enforce, lim,
+    hold_time, disc_radius, stage1_only, skip_wait, enforce, lim, d_joint, dq_init, ddq_init,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c,
 ):
     Rp, pp, R7, p7 = kin
@@ -54,7 +54,7 @@ def _rollouts(
         p_d, v_d, n_d, w_d = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
         p_ref, v_ref, a_ref = np.empty(3), np.empty(3), np.empty(3)
         v_spline_c = np.empty(3)
-        v_lim, a_lim, dq_lim, a_new = np.zeros(7), np.zeros(7), np.empty(7), np.empty(7)
+        v_lim, a_lim, dq_lim, a_new = dq_init.copy(), ddq_init.copy(), np.empty(7), np.empty(7)
         n_prev = n_c[b].copy()
         p_prev = np.zeros(3)
         v_cmd_prev = np.zeros(3)
@@ -77,7 +77,7 @@ def _rollouts(
                                   K.feedback_weight(t - t_c[b], ramp), max_rate, p_d, v_d, n_d, w_d)
                 n_prev[:] = n_d
             K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
-                         k_p, k_n, k_0, mu, work, J5, dq, e_p, e_n)
+                         k_p, k_n, k_0, mu, d_joint, work, J5, dq, e_p, e_n)
             if enforce:  # the joint-limit filter of the panda profile
                 limit_command(dq, q, v_lim, a_lim, lim, dt, dq_lim, a_new)
                 dq[:] = dq_lim
@@ -119,12 +119,22 @@ def fast_rollout(
     spline: InterceptSpline,
     ball_ref: BallStopReference,
     stage1_only: bool = False,
+    dq0: np.ndarray | None = None,
+    ddq0: np.ndarray | None = None,
 ) -> RolloutResult:
-    """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result)."""
+    """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result).
+
+    ``dq0``, ``ddq0`` (7,): the arm's joint velocity [rad/s] and acceleration
+    [rad/s^2] at ``t0`` (default rest) - a replan starts from a moving arm; the
+    joint-limit filter continues from that state.
+    """
     ctrl, gains = system.controller, system.controller.gains
     kin = system.kinematics
     q0 = np.ascontiguousarray(q0, dtype=float)
-    skip_wait = bool(np.array_equal(q0, system.q_start))
+    dq0 = np.zeros(7) if dq0 is None else np.ascontiguousarray(dq0, dtype=float)
+    ddq0 = np.zeros(7) if ddq0 is None else np.ascontiguousarray(ddq0, dtype=float)
+    at_rest = not (dq0.any() or ddq0.any())
+    skip_wait = bool(at_rest and np.array_equal(q0, system.q_start))
     out = _rollouts(
         (kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip),
         q0, np.ascontiguousarray(system.q_start, dtype=float), system.length_scale,
@@ -133,6 +143,7 @@ def fast_rollout(
         (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp, ctrl.max_normal_rate),
         system.planner.hold_time, system.robot.paddle.radius, stage1_only, skip_wait,
         system.profile.enforce_limits, limit_arrays(system.profile.limits),
+        np.asarray(gains.joint_scale, dtype=float), dq0, ddq0,
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),

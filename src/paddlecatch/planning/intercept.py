@@ -41,6 +41,9 @@ class InterceptPlan:
         slowdown: T_s [s]; condition_number: of the scaled task Jacobian at t_c.
         q_contact: rolled-out configuration at t_c [rad].
         spline, ball_ref: the references to follow (batch of one).
+        match: the paddle meets the ball with ``match`` times its velocity (1:
+            full velocity matching; less: the best partial match within the
+            robot's limits).
     """
 
     t_start: float
@@ -56,9 +59,16 @@ class InterceptPlan:
     q_contact: np.ndarray
     spline: InterceptSpline = field(repr=False)
     ball_ref: BallStopReference = field(repr=False)
+    match: float = 1.0
+
+    @property
+    def mismatch(self) -> float:
+        """Relative speed the plan leaves at contact, (1 - match) |v_ball| [m/s]."""
+        return float((1.0 - self.match) * np.linalg.norm(self.v_ball))
 
     def as_dict(self) -> dict:
         return {
+            "t_start": self.t_start, "match": self.match, "planned_mismatch": self.mismatch,
             "t": self.t_c, "p": self.p_ball.tolist(), "v": self.v_ball.tolist(),
             "p_tip": self.p_tip.tolist(), "normal": self.n_c.tolist(),
             "face": "front" if self.face > 0 else "back", "slowdown": self.slowdown,
@@ -175,7 +185,7 @@ def _select(system: CatchSystem, cands: Candidates, q0: np.ndarray, t0: float, r
 
 
 def make_plan(cands: Candidates, spline: InterceptSpline, ball_ref: BallStopReference, best: int,
-              kappa: float, q_contact: np.ndarray) -> InterceptPlan:
+              kappa: float, q_contact: np.ndarray, match: float = 1.0) -> InterceptPlan:
     """The :class:`InterceptPlan` of candidate ``best``."""
     one = np.array([best])
     return InterceptPlan(
@@ -186,5 +196,5 @@ def make_plan(cands: Candidates, spline: InterceptSpline, ball_ref: BallStopRefe
         slowdown=float(cands.slowdown[best]), condition_number=kappa,
         q_contact=np.array(q_contact, dtype=float),
         spline=InterceptSpline(*(x[one] for x in spline)),
-        ball_ref=BallStopReference(*(x[one] for x in ball_ref)),
+        ball_ref=BallStopReference(*(x[one] for x in ball_ref)), match=float(match),
     )

@@ -14,7 +14,18 @@ fewer ticks:
    condition number, two at a time, until one passes every check - exact, since
    the condition number depends on stage 1 alone;
 5. if nothing evaluated passes, every remaining candidate is tried the same way,
-   so ``unreachable`` is never a shortcut's artefact.
+   so ``unreachable`` is never a shortcut's artefact;
+6. ``panda`` profile, when no candidate can match the ball's velocity within
+   Franka's limits: the **best partial match** - the paddle meets the ball with
+   a fraction ``match`` of its velocity, for the largest fraction in
+   :data:`MATCH_LEVELS` some candidate reaches within the limits, and among
+   those the candidate that leaves the least relative speed (then the lowest
+   condition number). The ball will bounce; the catcher replans from the
+   ball's new state (:mod:`paddlecatch.control.catcher`).
+
+A replan starts from a moving arm (``dq_now``, ``ddq_now``): stage 1 then
+starts at once from the tip's current velocity and acceleration, with the
+current face, and the rollouts continue the joint-limit filter from that state.
 
 The agreement with the exhaustive search is a unit test
 (``tests/test_realtime.py``); the timing is a benchmark (``benchmarks/run.py``).
@@ -39,79 +50,158 @@ from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
 from paddlecatch.robot.profiles import get_profile
 
 LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
+MATCH_LEVELS = (0.8, 0.6, 0.4, 0.2, 0.0)  # partial-match fractions tried, best first
+REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
 
 
 def _subset(spline: InterceptSpline, ball_ref: BallStopReference, rows: np.ndarray):
     return InterceptSpline(*(x[rows] for x in spline)), BallStopReference(*(x[rows] for x in ball_ref))
 
 
-def _stage1_kappa(system, q0, t0, cands, spline, ball_ref, rows) -> np.ndarray:
-    """Condition numbers at the intercept of candidates ``rows`` (inf where stage 1 fails)."""
-    sp, br = _subset(spline, ball_ref, rows)
-    result = fast_rollout(system, q0, t0, cands.face[rows], sp, br, stage1_only=True)
-    ok = np.ones(len(rows), dtype=bool)
-    for mask in accept(system, result, stage1_only=True).values():
-        ok &= mask
-    kappa = np.full(len(rows), np.inf)
-    if ok.any():
-        kappa[ok] = condition_numbers(result.J_task_contact[ok], system.length_scale)
-    return kappa
+class _Search:
+    """Rollouts of one planning problem (the arm's state, the candidates, one match level)."""
+
+    def __init__(self, system, q0, t0, cands, spline, ball_ref, dq0, ddq0):
+        self.system, self.q0, self.t0, self.cands = system, q0, t0, cands
+        self.spline, self.ball_ref, self.dq0, self.ddq0 = spline, ball_ref, dq0, ddq0
+        self.kappa = np.full(len(cands), np.nan)  # nan: not evaluated yet
+        self.q_contact = np.tile(q0, (len(cands), 1))
+
+    def rollout(self, rows, stage1_only):
+        sp, br = _subset(self.spline, self.ball_ref, rows)
+        result = fast_rollout(self.system, self.q0, self.t0, self.cands.face[rows], sp, br,
+                              stage1_only=stage1_only, dq0=self.dq0, ddq0=self.ddq0)
+        ok = np.ones(len(rows), dtype=bool)
+        for mask in accept(self.system, result, stage1_only=stage1_only).values():
+            ok &= mask
+        return result, ok
+
+    def evaluate(self, rows: np.ndarray) -> None:
+        """Stage-1 condition numbers of ``rows`` (inf where stage 1 fails)."""
+        rows = rows[np.isnan(self.kappa[rows])]
+        if not len(rows):
+            return
+        result, ok = self.rollout(rows, stage1_only=True)
+        kappa = np.full(len(rows), np.inf)
+        if ok.any():
+            kappa[ok] = condition_numbers(result.J_task_contact[ok], self.system.length_scale)
+        self.kappa[rows] = kappa
+        self.q_contact[rows] = result.q_contact
+
+    def coarse_to_fine(self, strides, keep, score) -> None:
+        n = len(self.cands)
+        self.evaluate(np.unique(np.r_[np.arange(0, n, strides[0]), n - 1]))
+        for level, stride in enumerate(strides[1:]):
+            finite = np.flatnonzero(np.isfinite(self.kappa))
+            if not len(finite):
+                break
+            best = finite[np.lexsort((self.kappa[finite], score[finite]))[:keep[min(level, len(keep) - 1)]]]
+            radius = strides[level] - stride
+            offsets = np.arange(-radius, radius + 1, stride)
+            self.evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
+
+    def lazy_stage2(self, skip: int = 0):
+        """Whole rollouts in order of condition number until one passes every check."""
+        kappa = self.kappa
+        order = np.flatnonzero(np.isfinite(kappa))
+        order = order[np.argsort(kappa[order], kind="stable")][skip:]
+        tried = 0
+        for start in range(0, len(order), LAZY_BATCH):
+            rows = order[start:start + LAZY_BATCH]
+            result, ok = self.rollout(rows, stage1_only=False)
+            tried += len(rows)
+            if ok.any():
+                i = int(np.flatnonzero(ok)[0])
+                best = int(rows[i])
+                return make_plan(self.cands, self.spline, self.ball_ref, best, float(kappa[best]),
+                                 result.q_contact[i]), tried
+        return None, tried
+
+
+def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
+    """Tip velocity [m/s] and acceleration [m/s^2] (3,) of the arm moving at (q, dq, ddq):
+    v = J dq, a = J ddq + (dJ/dt) dq, the last term by a forward difference of J along dq."""
+    kin = system.kinematics
+    h = 1e-6
+    _, _, J = kin.forward(np.stack([q, q + h * dq]))
+    Jv, Jv_next = J[0, :3], J[1, :3]
+    return Jv @ dq, Jv @ ddq + (Jv_next - Jv) @ dq / h
 
 
 def plan_realtime(
     system: CatchSystem, ball: BallState, t_now: float = 0.0, q_now: np.ndarray | None = None,
     strides: tuple[int, ...] = (6, 1), keep: tuple[int, ...] = (3,),
+    dq_now: np.ndarray | None = None, ddq_now: np.ndarray | None = None, face: int | None = None,
 ) -> PlanResult:
-    """Plan an intercept for ``ball`` at ``t_now`` [s] (arm at rest at ``q_now``).
+    """Plan an intercept for ``ball`` at ``t_now`` [s] with the arm at ``q_now``.
 
     Args:
         strides: candidate spacing of each search level (the first is the
             coarse pass, the last must be 1).
         keep: how many of the best candidates of each level seed the next,
             whose window spans +- (previous stride - current stride).
+        dq_now, ddq_now: (7,) joint velocity [rad/s] and acceleration
+            [rad/s^2] of a moving arm (a replan; default at rest).
+        face: keep this face (+1 / -1) - a replan keeps the face it holds.
     """
     tic = time.perf_counter()
     q0 = system.q_start if q_now is None else np.asarray(q_now, float)
+    moving = dq_now is not None
     path = predict_flight_fast(ball, system.planner.horizon, system.physics)
-    cset = make_candidates(system, path, t_now, t_now)
+    tip0 = system.robot.tip_pose(q0)
+    cset = make_candidates(system, path, t_now, t_now, n0=tip0.n_world, face=face,
+                           min_lead_time=REPLAN_MIN_LEAD if moving else None)
     cands = cset.candidates
     n = len(cands)
     counts = {"on_path": cset.n_on_path, "in_workspace": cset.n_in_workspace,
               "stop_path_rejected": cset.n_stop_path_rejected, "candidates": n}
     plan = None
+    v0_tip = a0_tip = None
+    dq0 = ddq0 = None
+    if moving:
+        dq0 = np.asarray(dq_now, float)
+        ddq0 = np.zeros(7) if ddq_now is None else np.asarray(ddq_now, float)
+        v0_tip, a0_tip = tip_motion(system, q0, dq0, ddq0)
     if n:
-        tip0 = system.robot.tip_pose(q0)
-        spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world)
-        kappa = np.full(n, np.nan)  # nan: not evaluated yet
-
-        def evaluate(rows: np.ndarray) -> None:
-            rows = rows[np.isnan(kappa[rows])]
-            if len(rows):
-                kappa[rows] = _stage1_kappa(system, q0, t_now, cands, spline, ball_ref, rows)
-
-        evaluate(np.unique(np.r_[np.arange(0, n, strides[0]), n - 1]))
-        for level, stride in enumerate(strides[1:]):
-            finite = np.flatnonzero(np.isfinite(kappa))
-            if not len(finite):
-                break
-            best = finite[np.argsort(kappa[finite], kind="stable")[:keep[min(level, len(keep) - 1)]]]
-            radius = strides[level] - stride
-            offsets = np.arange(-radius, radius + 1, stride)
-            evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
-        plan, tried = _lazy_stage2(system, q0, t_now, cands, spline, ball_ref, kappa)
-        if plan is None and np.isnan(kappa).any():  # never call unreachable on a shortcut
-            evaluate(np.flatnonzero(np.isnan(kappa)))
-            plan, more = _lazy_stage2(system, q0, t_now, cands, spline, ball_ref, kappa, tried)
+        spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
+                                      v0_tip=v0_tip, a0_tip=a0_tip)
+        search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0)
+        search.coarse_to_fine(strides, keep, np.zeros(n))
+        plan, tried = search.lazy_stage2()
+        if plan is None and np.isnan(search.kappa).any():  # never call unreachable on a shortcut
+            search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
+            plan, more = search.lazy_stage2(tried)
             tried += more
-        counts["stage1_rollouts"] = int(np.sum(~np.isnan(kappa)))
-        counts["stage1_passed"] = int(np.sum(np.isfinite(kappa)))
+        counts["stage1_rollouts"] = int(np.sum(~np.isnan(search.kappa)))
+        counts["stage1_passed"] = int(np.sum(np.isfinite(search.kappa)))
         counts["whole_rollouts"] = tried
+        if plan is None and system.profile.enforce_limits:
+            plan = _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0,
+                                  strides, keep, counts)
     reason, infeasible = _why(plan, counts), False
-    if plan is None and n and system.profile.enforce_limits:
+    if plan is None and n and system.profile.enforce_limits and not moving:
         binding = binding_limit(system, ball, t_now, q0)
         if binding:
             reason, infeasible = binding, True
     return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
+
+
+def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, strides, keep,
+                   counts):
+    """The best partial match within the limits (see the module docstring), or None."""
+    speed = np.linalg.norm(cands.v_ball, axis=1)
+    for match in MATCH_LEVELS:
+        spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
+                                      match=match, v0_tip=v0_tip, a0_tip=a0_tip)
+        search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0)
+        search.coarse_to_fine(strides, keep, speed)
+        counts[f"partial_{match:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
+        finite = np.flatnonzero(np.isfinite(search.kappa))
+        if len(finite):
+            best = int(finite[np.lexsort((search.kappa[finite], speed[finite]))[0]])
+            return make_plan(cands, spline, ball_ref, best, float(search.kappa[best]),
+                             search.q_contact[best], match=match)
+    return None
 
 
 def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.ndarray) -> str:
@@ -132,7 +222,8 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
             f"the paddle at {speed:.2f} m/s along ({direction[0]:+.2f}, {direction[1]:+.2f}, "
             f"{direction[2]:+.2f}) (Cartesian limit {cart} m/s), and {JOINT_NAMES[j]} at "
             f"{rollout.max_joint_speed[0, j]:.2f} rad/s, {ratios[j]:.1f}x its "
-            f"{system.profile.limits.dq_max[j]} rad/s velocity limit")
+            f"{system.profile.limits.dq_max[j]} rad/s velocity limit; within the limits the "
+            f"paddle cannot even reach the ball's path in time")
 
 
 def _why(plan, counts: dict) -> str:
@@ -143,24 +234,3 @@ def _why(plan, counts: dict) -> str:
     if not counts["stage1_passed"]:
         return "the arm cannot track the path to any intercept, or meet the ball with its velocity"
     return "the arm cannot follow the decelerating ball closely enough to keep it on the paddle"
-
-
-def _lazy_stage2(system, q0, t0, cands, spline, ball_ref, kappa, skip: int = 0):
-    """Whole rollouts in order of condition number until one passes every check."""
-    order = np.flatnonzero(np.isfinite(kappa))
-    order = order[np.argsort(kappa[order], kind="stable")][skip:]
-    tried = 0
-    for start in range(0, len(order), LAZY_BATCH):
-        rows = order[start:start + LAZY_BATCH]
-        sp, br = _subset(spline, ball_ref, rows)
-        result = fast_rollout(system, q0, t0, cands.face[rows], sp, br)
-        tried += len(rows)
-        ok = np.ones(len(rows), dtype=bool)
-        for mask in accept(system, result).values():
-            ok &= mask
-        if ok.any():
-            i = int(np.flatnonzero(ok)[0])
-            best = int(rows[i])
-            return make_plan(cands, spline, ball_ref, best, float(kappa[best]),
-                             result.q_contact[i]), tried
-    return None, tried
