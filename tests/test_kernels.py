@@ -1,5 +1,6 @@
 """The compiled fast path agrees with the numpy reference code."""
 
+import dataclasses
 import numpy as np
 import pytest
 
@@ -23,7 +24,8 @@ from paddlecatch.planning.rollout import rollout
 RNG = np.random.default_rng(9)
 
 
-def test_fk_and_track_match_numpy(system):
+@pytest.mark.parametrize("joint_scale", [(1.0,) * 7, (1.5, 0.5, 1.0, 1.2, 1.5, 2.0, 2.0)])
+def test_fk_and_track_match_numpy(system, joint_scale):
     kin = system.kinematics
     for _ in range(20):
         q = system.q_start + RNG.normal(scale=0.6, size=7)
@@ -38,7 +40,7 @@ def test_fk_and_track_match_numpy(system):
         assert np.allclose(J, arm.J_world_tip[0], atol=1e-12)
         ref = TipReference(*(RNG.normal(size=(1, 3)) for _ in range(4)))
         ref = ref._replace(n_d=ref.n_d / np.linalg.norm(ref.n_d))
-        g = system.controller.gains
+        g = dataclasses.replace(system.controller.gains, joint_scale=joint_scale)
         res = track_step(arm, q[None], ref, system.q_start, system.length_scale, g)
         J5, dq, e_p, e_n = np.empty((5, 7)), np.empty(7), np.empty(3), np.empty(3)
         K.track_into(p, R, J, q, ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], system.q_start,

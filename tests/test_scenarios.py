@@ -45,5 +45,5 @@ def test_same_seed_same_throw_and_seeds_differ():
 
 
 def test_unknown_scenario_lists_the_valid_names():
-    with pytest.raises(ConfigError, match="drop-down, side, other-side, random"):
+    with pytest.raises(ConfigError, match="drop-down, side, other-side, gentle-toss, short-drop, hand-off, random"):
         get_scenario("nope")

@@ -6,10 +6,14 @@ import dataclasses
 
 from paddlecatch.ball.params import PhysicsConfig
 from paddlecatch.control.config import ControllerConfig
+from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.robot.model import RobotModel
 from paddlecatch.robot.paddle import PaddleGeometry
 from paddlecatch.robot.profiles import get_profile
+
+
+PANDA_APPROACH_FACTOR = 100.0  # stage 1 starts as soon as the plan is made (see PlannerConfig)
 
 
 def build_system(
@@ -45,5 +49,8 @@ def build_system(
                                     joint_scale=tuple(float(x) for x in ddq_max / ddq_max.mean()))
         controller = dataclasses.replace(controller, gains=gains)
     paddle = PaddleGeometry(**overrides.get("paddle", {}))
+    planner = PlannerConfig()
+    if profile.enforce_limits:  # a limited arm needs all the time there is: start at once
+        planner = dataclasses.replace(planner, approach_time_factor=PANDA_APPROACH_FACTOR)
     return CatchSystem(robot=RobotModel(paddle=paddle), physics=physics,
-                       controller=controller, profile=profile)
+                       controller=controller, planner=planner, profile=profile)

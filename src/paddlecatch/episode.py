@@ -15,6 +15,7 @@ controller tick and the ball step run compiled (:mod:`paddlecatch.control.kernel
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -137,8 +138,17 @@ def _targets(plan: PlanResult) -> CatchTargets | None:
     return CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref, p.match)
 
 
+def with_start_pose(system: CatchSystem, scenario: Scenario) -> CatchSystem:
+    """``system`` with the arm starting where ``scenario`` says (unchanged if it does not)."""
+    if scenario.q_start is None or np.array_equal(scenario.q_start, system.q_start):
+        return system
+    robot = dataclasses.replace(system.robot, q_start=np.array(scenario.q_start, dtype=float))
+    return dataclasses.replace(system, robot=robot)
+
+
 def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None) -> Episode:
     """Plan and simulate one catch of ``scenario`` (deterministic)."""
+    system = with_start_pose(system, scenario)
     physics, dt = system.physics, system.physics.dt
     ball = scenario.initial_state()
     plan = plan_realtime(system, ball, 0.0)

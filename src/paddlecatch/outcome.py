@@ -6,10 +6,11 @@ Outcomes:
 * ``infeasible``: (``panda`` profile) the ideal arm could catch it, but not within
   Franka's limits (the reason names the binding limit);
 * ``missed``: a plan existed but the ball never touched the paddle;
-* ``caught``: after first contact the ball never leaves the paddle for more than
-  20 ms, never touches the ground, and at the end of the recording - which runs
-  at least 0.5 s past the moment the arm stops - it is at rest relative to the
-  paddle (< 2 cm/s);
+* ``caught``: after first contact the ball never touches the ground, and at the
+  end of the recording - which runs at least 0.5 s past the moment the arm
+  stops - it is on the paddle, at rest relative to it (< 2 cm/s). ``contacts``
+  counts the separate touches (separations of more than 20 ms split them): 1 is
+  a clean catch; more means it bounced and was caught again after a replan;
 * ``released``: with ``after`` = drop / roll / toss, the ball was brought to rest
   on the paddle and then let go as asked;
 * ``dropped``: anything else after a first contact (the reason says what).
@@ -85,9 +86,6 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
         if after != "hold" and ep.arm_stopped_t is not None and t_ground > ep.arm_stopped_t:
             return "released", f"the ball was let go ({after}) and landed at t = {t_ground:.3f} s", details
         return "dropped", f"the ball touched the ground at t = {t_ground:.3f} s", details
-    if len(runs) > 1:
-        t_sep = float(ep.t[runs[0][1]])
-        return "dropped", f"the ball left the paddle for more than 20 ms at t = {t_sep:.3f} s", details
     if ep.frozen_t is not None:
         return "dropped", f"the ball left the workspace; the arm froze at t = {ep.frozen_t:.3f} s", details
     if not ep.contact[-1]:
@@ -142,6 +140,11 @@ def summarize(ep: Episode) -> dict:
         "bounces": int(np.sum(ep.paddle_event == ContactEvent.BOUNCE)),
         "ground_bounces": int(np.sum(ep.ground_event == ContactEvent.BOUNCE)),
         "contacts": details.get("contacts", 0),
+        "replans": [
+            {"t": t, "outcome": "planned" if r.plan else "none", "reason": r.reason,
+             "planning_ms": r.planning_ms, "intercept": r.plan.as_dict() if r.plan else None}
+            for t, r in ep.replans
+        ],
         "planning_ms": ep.plan.planning_ms,
         "planner_counts": ep.plan.counts,
         "duration": float(ep.t[-1]),

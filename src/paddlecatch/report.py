@@ -13,13 +13,25 @@ def format_summary(s: dict, out: Path | None = None) -> str:
     """A short multi-line summary of ``summary.json`` contents."""
     lines = [f"scenario    {s['scenario']}" + (f" (seed {s['seed']})" if s["seed"] is not None else "")
              + f"   robot {s['robot']}   after {s['after']}"]
-    outcome = s["outcome"] + (f": {s['reason']}" if s["reason"] else "")
+    outcome = s["outcome"]
+    if outcome == "caught":
+        n = s.get("contacts", 1)
+        outcome += " after 1 contact (no bounce)" if n == 1 else f" after {n} contacts ({s['bounces']} bounces)"
+    outcome += f": {s['reason']}" if s["reason"] else ""
     lines.append(f"outcome     {outcome}")
     it = s["intercept"]
     if it:
         lines.append(f"intercept   t = {it['t']:.3f} s at {_vec(it['p'])} m, ball v {_vec(it['v'])} m/s")
         lines.append(f"            {it['face']} face, normal {_vec(it['normal'])}, slowdown "
                      f"{it['slowdown']:.2f} s, condition number {it['condition_number']:.2f}")
+        if it.get("match", 1.0) < 1.0:
+            lines.append(f"            partial match within the limits: the paddle meets the ball at "
+                         f"{100 * it['match']:.0f} % of its velocity, leaving "
+                         f"{it['planned_mismatch']:.2f} m/s (it will bounce)")
+    replans = s.get("replans") or []
+    if replans:
+        made = sum(r["outcome"] == "planned" for r in replans)
+        lines.append(f"replans     {len(replans)} after separations ({made} found an intercept)")
     fc = s["first_contact_t"]
     if fc is not None:
         m = s["contact_velocity_mismatch"]

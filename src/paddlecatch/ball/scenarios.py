@@ -17,6 +17,13 @@ from paddlecatch.exceptions import ConfigError
 # model in tests/test_scenarios.py).
 START_TIP_WORLD = (0.30689, 0.0, 0.33028)
 
+# "Paddle up": the arm holds the paddle level, face up, its centre at
+# (0.45, 0, 0.45) m - the pose a player takes to receive a gentle ball. Found by
+# minimising the condition number of the (joint-scaled) task Jacobian under that
+# tip constraint (kappa 2.5); checked against the model in tests/test_scenarios.py.
+PADDLE_UP_POSE = (0.992, 0.231, -0.244, -1.867, -1.102, 0.968, 1.433)
+PADDLE_UP_TIP_WORLD = (0.45, 0.0, 0.45)
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -26,6 +33,7 @@ class Scenario:
         name: scenario name; description: one line.
         p_world: (3,) initial ball centre [m]; v_world: (3,) initial velocity [m/s].
         seed: the seed of a random throw (None for named ones).
+        q_start: the arm's start pose [rad] (None: the ready pose).
     """
 
     name: str
@@ -33,17 +41,48 @@ class Scenario:
     p_world: tuple[float, float, float]
     v_world: tuple[float, float, float]
     seed: int | None = None
+    q_start: tuple[float, ...] | None = None
 
     def initial_state(self) -> BallState:
         return BallState.at(self.p_world, self.v_world)
 
     def as_dict(self) -> dict:
         return {"name": self.name, "description": self.description,
-                "p_world": list(self.p_world), "v_world": list(self.v_world), "seed": self.seed}
+                "p_world": list(self.p_world), "v_world": list(self.v_world), "seed": self.seed,
+                "q_start": None if self.q_start is None else list(self.q_start)}
+
+
+def _lob(apex, v_horizontal, t_up: float, g: float = 9.81):
+    """Release point and velocity of a lob reaching ``apex`` [m] ``t_up`` [s] after
+    release with horizontal velocity ``v_horizontal`` [m/s]."""
+    ax, ay, az = apex
+    vx, vy = v_horizontal
+    p0 = (ax - vx * t_up, ay - vy * t_up, az - 0.5 * g * t_up**2)
+    return p0, (vx, vy, g * t_up)
 
 
 def _named() -> dict[str, Scenario]:
     x, y, z = START_TIP_WORLD
+    ux, uy, uz = PADDLE_UP_TIP_WORLD
+    face = 0.0335 + 0.0075  # ball radius + half the paddle thickness: ball resting on the face
+    lob_p, lob_v = _lob((ux + 0.05, uy, uz + face + 0.17), (-0.6, 0.0), 0.3)
+    hand_p, hand_v = _lob((ux + 0.1, uy, uz + face + 0.1), (-1.0, 0.0), 0.25)
+    gentle = {
+        "gentle-toss": Scenario(
+            "gentle-toss", "a lob from 0.3 m beyond the paddle whose apex, 0.17 m above the "
+            "face, lies inside the workspace; the arm starts paddle-up", lob_p, lob_v,
+            q_start=PADDLE_UP_POSE,
+        ),
+        "short-drop": Scenario(
+            "short-drop", "released at rest 0.12 m above the face of the level paddle "
+            "(arm paddle-up)", (ux, uy, uz + face + 0.12), (0.0, 0.0, 0.0),
+            q_start=PADDLE_UP_POSE,
+        ),
+        "hand-off": Scenario(
+            "hand-off", "a slow toss from a hand 1 m from the base, peaking 0.1 m above "
+            "the face (arm paddle-up)", hand_p, hand_v, q_start=PADDLE_UP_POSE,
+        ),
+    }
     return {
         "drop-down": Scenario(
             "drop-down", "released at rest 1.0 m above and 0.2 m in front (+x) of the start tip",
@@ -57,6 +96,7 @@ def _named() -> dict[str, Scenario]:
             "other-side", "underhand toss from the robot's -y side, 1.3 m away",
             (0.40, -1.3, 0.75), (0.0, 2.2, 2.3),
         ),
+        **gentle,
     }
 
 

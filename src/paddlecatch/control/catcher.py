@@ -10,6 +10,7 @@ against the numpy reference in :mod:`paddlecatch.control.references` and
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,6 +90,9 @@ class Catcher:
     needs_replan: bool = False
     _separated_ticks: int = 0
     _dq_last: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    _settle_z: float | None = None
+    _anchored: bool = False
+    _settled_ticks: int = 0
     _ddq_last: np.ndarray = field(default_factory=lambda: np.zeros(7))
 
     @property
@@ -104,11 +108,19 @@ class Catcher:
             p_ball, v_ball: (3,) measured ball state [m, m/s].
         """
         self._update_phase(t, p_ball)
-        braking = (self.targets is not None and self.targets.match < 1.0
-                   and self.phase in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD)
-                   and self._separated_ticks > 0)
+        braking = False
+        if (self.targets is not None and self.targets.match < 1.0
+                and self.phase in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD) and not self._anchored):
+            # a partial match: stage 2 starts only once the ball stays on the face,
+            # from the ball's measured state; until then the arm brakes
+            if self._on_face(arm, p_ball) and self._separated_ticks == 0:
+                self._anchor(t, arm, p_ball, v_ball)
+            else:
+                braking = True
         if self.phase in (Phase.WAITING, Phase.FROZEN) or self._ramp_done or braking:
             dq_des = np.zeros(7)
+        elif self.phase == Phase.SETTLE:
+            dq_des = self._settle(t, q, arm, p_ball, v_ball)
         else:
             dq_des = self._track(t, q, arm, p_ball, v_ball)
         dq = dq_des if self.limiter is None else self.limiter(dq_des, q)
@@ -154,17 +166,68 @@ class Catcher:
 
     def retarget(self, t: float, targets: CatchTargets | None) -> None:
         """Follow a new plan from tick ``t`` on (a replan after a bounce). With
-        ``None`` (nothing reachable yet) the arm brakes and the replan stays
-        requested (``needs_replan``), to be tried again."""
+        ``None`` (nothing reachable yet) the paddle settles: it turns level and
+        waits under the ball (``SETTLE``), and the replan stays requested
+        (``needs_replan``), to be tried again."""
         self.needs_replan = targets is None
         self._separated_ticks = 0
-        self.targets = targets
         self.stop_started_t = self.rest_since_t = self._behaviour_t = None
         self._ramp_done = False
         if targets is None:
-            self.phase = Phase.WAITING
+            if self.phase != Phase.SETTLE:
+                self._settle_z = None
+            self.phase = Phase.SETTLE
             return
+        self.targets = targets
+        self._anchored = False
         self.phase = Phase.INTERCEPT if t < targets.t_c else Phase.DECELERATE
+
+    def _on_face(self, arm: ArmKinematics, p_ball: np.ndarray) -> bool:
+        rel = p_ball - arm.p_world_tip[0]
+        n = arm.R_world_face[0, :, 2]
+        return bool(rel @ n - self.standoff <= self.physics.contact_tolerance
+                    and np.linalg.norm(rel - (rel @ n) * n) <= self.paddle_radius)
+
+    def _anchor(self, t: float, arm: ArmKinematics, p_ball: np.ndarray, v_ball: np.ndarray) -> None:
+        """Restart the stage-2 ball reference from the ball's measured state at t."""
+        br = self.targets.ball_ref
+        n = arm.R_world_face[0, :, 2][None].copy()
+        ball_ref = BallStopReference(np.array([t]), br.slowdown.copy(), p_ball[None].copy(),
+                                     v_ball[None].copy(), br.a_c.copy(), n)
+        self.targets = dataclasses.replace(self.targets, t_c=t, ball_ref=ball_ref)
+        self._n_prev = n
+        self._anchored = True
+
+    SETTLE_TIME = 0.1  # s the ball must stay on the paddle, slower than the stickiness, to count as settled
+
+    def _settle(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
+        """Hold the paddle level, at the height it had, under the ball: a ball that
+        bounces on a still, level face loses a factor e of its speed at each bounce
+        until the stickiness absorbs it. Once it has stayed on the face for
+        ``SETTLE_TIME`` the arm stops (then ``classify`` judges the catch)."""
+        if self._settle_z is None:
+            self._settle_z = float(arm.p_world_tip[0, 2])
+        rel = p_ball - arm.p_world_tip[0]
+        n = arm.R_world_face[0, :, 2]
+        on_face = rel @ n - self.standoff <= self.physics.contact_tolerance
+        slow = abs((v_ball - self._dq_tip(arm)) @ n) < self.physics.stickiness
+        self._settled_ticks = self._settled_ticks + 1 if (on_face and slow) else 0
+        if self._settled_ticks * self.physics.dt >= self.SETTLE_TIME and self.stop_started_t is None:
+            self.stop_started_t = t
+            self.needs_replan = False
+        p_d = np.array([[p_ball[0], p_ball[1], self._settle_z]])
+        ref = TipReference(p_d, np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)))
+        g = self.controller.gains
+        dq, J5, e_p, e_n = np.empty(7), np.empty((5, 7)), np.empty(3), np.empty(3)
+        K.track_into(arm.p_world_tip[0], arm.R_world_face[0], arm.J_world_tip[0], q,
+                     ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], self.q_rest,
+                     self.length_scale, g.k_position, g.k_normal, g.k_null, g.damping,
+                     np.asarray(g.joint_scale, dtype=float), self._work, J5, dq, e_p, e_n)
+        return dq * self._stop_scale(t)
+
+    def _dq_tip(self, arm: ArmKinematics) -> np.ndarray:
+        """Tip velocity of the last command [m/s]."""
+        return arm.J_world_tip[0, :3] @ self._dq_last
 
     def _track(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
         ref = self._reference(t, arm, p_ball, v_ball)

@@ -13,3 +13,4 @@ class Phase(IntEnum):
     DECELERATE = 2  #: stage 2, bringing the ball to rest
     LEVEL_AND_HOLD = 3  #: after the slowdown: level the paddle, stop the arm, hold
     FROZEN = 4  #: the ball left the workspace (or hit the ground): the arm froze
+    SETTLE = 5  #: no plan after a bounce: the paddle waits level under the ball until it settles

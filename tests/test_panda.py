@@ -1,0 +1,127 @@
+"""The panda profile beyond the limiter: joint-scaled solver, partial velocity
+matching, replanning after a bounce, the paddle-up start pose."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from paddlecatch.ball.physics import ContactEvent
+from paddlecatch.ball.scenarios import PADDLE_UP_POSE, PADDLE_UP_TIP_WORLD, get_scenario
+from paddlecatch.control import kernels as K
+from paddlecatch.control.catcher import Catcher, CatchTargets
+from paddlecatch.control.phases import Phase
+from paddlecatch.control.solve import SolverGains, solve_weighted, task_jacobian
+from paddlecatch.episode import run_episode, with_start_pose
+from paddlecatch.outcome import classify
+from paddlecatch.planning.realtime import plan_realtime, tip_motion
+from paddlecatch.robot.limits import motion_limit_usage
+
+
+@pytest.fixture(scope="module")
+def short_drop_panda(panda_system):
+    return run_episode(panda_system, get_scenario("short-drop"))
+
+
+def test_paddle_up_pose_holds_the_face_level_at_its_documented_point(system):
+    tip = system.robot.tip_pose(np.array(PADDLE_UP_POSE))
+    assert np.allclose(tip.p_world_tip, PADDLE_UP_TIP_WORLD, atol=2e-3)
+    assert tip.n_world[2] > np.cos(np.deg2rad(1.0))
+
+
+def test_joint_scaled_solution_meets_the_task_and_matches_the_kernel(system):
+    rng = np.random.default_rng(3)
+    d = np.array([1.5, 0.5, 1.0, 1.2, 1.5, 2.0, 2.0])
+    gains = SolverGains(damping=1e-6, k_null=0.0, joint_scale=tuple(d))
+    q = system.q_start + rng.normal(0.0, 0.2, 7)
+    arm = system.arm(q[None], np.ones(1))
+    J5 = task_jacobian(arm.J_world_tip, arm.R_world_face)
+    x = rng.normal(0.0, 0.3, (1, 5))
+    dq = solve_weighted(J5, x, q[None], system.q_start, system.length_scale, gains)[0]
+    assert np.allclose(J5[0] @ dq, x[0], atol=1e-6)
+    # it is the minimum of sum (dq_i / d_i)^2: any null-space step makes that larger
+    null = np.linalg.svd(J5[0])[2][5:]
+    cost = np.sum((dq / d) ** 2)
+    for v in null:
+        assert np.sum(((dq + 0.01 * v) / d) ** 2) > cost
+    # and the plain solution differs (the scaling does something)
+    plain = solve_weighted(J5, x, q[None], system.q_start, system.length_scale,
+                           dataclasses.replace(gains, joint_scale=(1.0,) * 7))[0]
+    assert not np.allclose(plain, dq, atol=1e-3)
+
+
+def test_tip_acceleration_of_a_moving_arm_matches_finite_differences(system):
+    rng = np.random.default_rng(5)
+    q, dq, ddq = system.q_start, rng.normal(0, 1.0, 7), rng.normal(0, 5.0, 7)
+    v, a = tip_motion(system, q, dq, ddq)
+    h = 1e-4
+    p = [system.robot.tip_pose(q + dq * t + 0.5 * ddq * t * t).p_world_tip for t in (-h, 0.0, h)]
+    assert np.allclose(v, (p[2] - p[0]) / (2 * h), atol=1e-5)
+    assert np.allclose(a, (p[2] - 2 * p[1] + p[0]) / h**2, atol=1e-3)
+
+
+def test_limited_arm_plans_the_best_partial_match_and_says_what_it_leaves(system, panda_system):
+    scenario = get_scenario("short-drop")
+    ideal = plan_realtime(with_start_pose(system, scenario), scenario.initial_state())
+    assert ideal.plan is not None and ideal.plan.match == 1.0
+    limited = plan_realtime(with_start_pose(panda_system, scenario), scenario.initial_state())
+    plan = limited.plan
+    assert plan is not None and 0.0 <= plan.match < 1.0
+    speed = np.linalg.norm(plan.v_ball)
+    assert plan.mismatch == pytest.approx((1.0 - plan.match) * speed)
+    assert plan.as_dict()["planned_mismatch"] == pytest.approx(plan.mismatch)
+
+
+def test_bounce_triggers_a_replan_from_the_moving_arm(short_drop_panda):
+    ep = short_drop_panda
+    first = int(np.flatnonzero(ep.paddle_event != ContactEvent.NONE)[0])
+    assert ep.paddle_event[first] == ContactEvent.BOUNCE  # partial match: it bounces
+    assert ep.replans, "no replan after the bounce"
+    t_replan, result = ep.replans[0]
+    assert 0.0 < t_replan - ep.t[first] <= 0.01
+    assert result.plan is not None and result.plan.t_c > t_replan
+    # the arm was moving when it replanned, and the new plan starts at once
+    k = int(round(t_replan / ep.system.physics.dt))
+    assert np.abs(ep.dq[k]).max() > 0.01
+    assert result.plan.t_start == pytest.approx(t_replan)
+
+
+def test_panda_motion_stays_within_limits_through_replans(short_drop_panda):
+    ep = short_drop_panda
+    usage = motion_limit_usage(ep.q, ep.system.physics.dt, ep.system.profile.limits)
+    for kind, u in usage.items():
+        assert u.ratio <= 1.0, (kind, u)
+    outcome, reason, details = classify(ep)
+    assert outcome in ("caught", "dropped") and details["contacts"] >= 2
+
+
+def test_catcher_asks_for_a_replan_only_when_the_ball_stays_off_the_face(system):
+    scenario = get_scenario("drop-down")
+    plan = plan_realtime(system, scenario.initial_state()).plan
+    targets = CatchTargets(plan.t_start, plan.t_c, plan.face, plan.spline, plan.ball_ref)
+    catcher = Catcher(system.controller, system.physics, system.q_start, system.length_scale,
+                      system.standoff, system.planner.workspace_radius, targets,
+                      paddle_radius=system.robot.paddle.radius, replan_enabled=True)
+    catcher.phase = Phase.DECELERATE
+    q = plan.q_contact
+    arm = system.arm(q[None], np.array([float(plan.face)]))
+    n = arm.R_world_face[0, :, 2]
+    on_face = arm.p_world_tip[0] + system.standoff * n
+    t = plan.t_c + 0.01
+    for _ in range(5):
+        catcher._watch_separation(t, arm, on_face)
+    assert not catcher.needs_replan
+    for i in range(Catcher.SEPARATION_TICKS - 1):
+        catcher._watch_separation(t, arm, on_face + 0.01 * n)
+    assert not catcher.needs_replan
+    catcher._watch_separation(t, arm, on_face + 0.01 * n)
+    assert catcher.needs_replan
+
+
+@pytest.mark.parametrize("name", ["gentle-toss", "short-drop", "hand-off"])
+def test_gentle_scenarios_are_caught_cleanly_by_the_ideal_arm(system, name):
+    ep = run_episode(system, get_scenario(name))
+    outcome, reason, details = classify(ep)
+    assert outcome == "caught", reason
+    assert details["contacts"] == 1
+    assert np.sum(ep.paddle_event == ContactEvent.BOUNCE) == 0
