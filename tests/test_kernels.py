@@ -102,8 +102,10 @@ def test_compiled_rollout_matches_numpy_rollout(system, name):
     spline, ball_ref = references(system, cands, 0.0, tip.p_world_tip, tip.n_world)
     ref = rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref)
     fast = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref)
+    # finite differences amplify rounding: acceleration by 1/dt, jerk by 1/dt^2
+    atol = {"max_joint_accel": 1e-6, "max_joint_jerk": 1e-3}
     for field, a, b in zip(ref._fields, ref, fast):
-        assert np.allclose(a, b, atol=1e-9, rtol=0), field
+        assert np.allclose(a, b, atol=atol.get(field, 1e-9), rtol=0), field
     stage1 = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref, stage1_only=True)
     for field in ("contact_position_error", "contact_velocity_error", "q_contact", "J_task_contact"):
         assert np.allclose(getattr(stage1, field), getattr(ref, field), atol=1e-9), field

@@ -26,7 +26,7 @@ from paddlecatch.control.references import (
     decelerate_reference,
     normalize,
 )
-from paddlecatch.control.splines import smoothstep5
+from paddlecatch.control.splines import smoothstep7
 from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.tracking import ArmKinematics
 
@@ -92,6 +92,7 @@ class Catcher:
     _dq_last: np.ndarray = field(default_factory=lambda: np.zeros(7))
     _settle_z: float | None = None
     _anchored: bool = False
+    _on_face_ticks: int = 0
     _settled_ticks: int = 0
     _ddq_last: np.ndarray = field(default_factory=lambda: np.zeros(7))
 
@@ -108,17 +109,24 @@ class Catcher:
             p_ball, v_ball: (3,) measured ball state [m, m/s].
         """
         self._update_phase(t, p_ball)
-        braking = False
+        follow = False
         if (self.targets is not None and self.targets.match < 1.0
                 and self.phase in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD) and not self._anchored):
-            # a partial match: stage 2 starts only once the ball stays on the face,
-            # from the ball's measured state; until then the arm brakes
-            if self._on_face(arm, p_ball) and self._separated_ticks == 0:
+            # a partial match: the paddle follows through along the planned (scaled)
+            # stopping path, as the planner checked it, until the ball stays on the
+            # face - then stage 2 restarts from the ball's measured state - or a
+            # replan takes over after a bounce
+            resting = self._on_face(arm, p_ball) and abs(
+                (v_ball - self._dq_tip(arm)) @ arm.R_world_face[0, :, 2]) < self.physics.stickiness
+            self._on_face_ticks = self._on_face_ticks + 1 if resting else 0
+            if self._on_face_ticks * self.physics.dt >= self.ANCHOR_TIME:
                 self._anchor(t, arm, p_ball, v_ball)
             else:
-                braking = True
-        if self.phase in (Phase.WAITING, Phase.FROZEN) or self._ramp_done or braking:
+                follow = True
+        if self.phase in (Phase.WAITING, Phase.FROZEN) or self._ramp_done:
             dq_des = np.zeros(7)
+        elif follow:
+            dq_des = self._follow_through(t, q, arm)
         elif self.phase == Phase.SETTLE:
             dq_des = self._settle(t, q, arm, p_ball, v_ball)
         else:
@@ -171,16 +179,27 @@ class Catcher:
         (``needs_replan``), to be tried again."""
         self.needs_replan = targets is None
         self._separated_ticks = 0
-        self.stop_started_t = self.rest_since_t = self._behaviour_t = None
-        self._ramp_done = False
         if targets is None:
+            if self._following_through(t):
+                return  # keep following through (planned within the limits); retry later
+            self.stop_started_t = self.rest_since_t = self._behaviour_t = None
+            self._ramp_done = False
             if self.phase != Phase.SETTLE:
                 self._settle_z = None
             self.phase = Phase.SETTLE
             return
+        self.stop_started_t = self.rest_since_t = self._behaviour_t = None
+        self._ramp_done = False
         self.targets = targets
         self._anchored = False
+        self._on_face_ticks = 0
         self.phase = Phase.INTERCEPT if t < targets.t_c else Phase.DECELERATE
+
+    def _following_through(self, t: float) -> bool:
+        """A partial match's follow-through is under way (it ends at the end of its slowdown)."""
+        tg = self.targets
+        return (tg is not None and tg.match < 1.0 and not self._anchored
+                and self.phase in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD) and t < tg.t_rest)
 
     def _on_face(self, arm: ArmKinematics, p_ball: np.ndarray) -> bool:
         rel = p_ball - arm.p_world_tip[0]
@@ -198,6 +217,8 @@ class Catcher:
         self._n_prev = n
         self._anchored = True
 
+    ANCHOR_TIME = 0.01  # s the ball must rest on the face before stage 2 follows it (partial match)
+    SETTLE_GAIN = 10.0  # 1/s: settling is unhurried, so the joint-limit filter stays idle
     SETTLE_TIME = 0.1  # s the ball must stay on the paddle, slower than the stickiness, to count as settled
 
     def _settle(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
@@ -217,13 +238,26 @@ class Catcher:
             self.needs_replan = False
         p_d = np.array([[p_ball[0], p_ball[1], self._settle_z]])
         ref = TipReference(p_d, np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)))
+        return self._track_reference(q, arm, ref, gain=self.SETTLE_GAIN) * self._stop_scale(t)
+
+    def _follow_through(self, t, q, arm) -> np.ndarray:
+        """Partial match, after contact: the tip follows through along the planned
+        stopping path, normal held (what the planner checked against the limits)."""
+        br = self.targets.ball_ref
+        ref = tuple(np.empty(3) for _ in range(4))
+        K.follow_through_into(t, self.physics.dt, br.t_c[0], br.slowdown[0], br.p_c[0], br.v_c[0],
+                              br.a_c[0], br.n_c[0], self.standoff, *ref)
+        return self._track_reference(q, arm, TipReference(*(x[None] for x in ref)))
+
+    def _track_reference(self, q, arm, ref: TipReference, gain: float | None = None) -> np.ndarray:
         g = self.controller.gains
+        k_p, k_n = (g.k_position, g.k_normal) if gain is None else (gain, gain)
         dq, J5, e_p, e_n = np.empty(7), np.empty((5, 7)), np.empty(3), np.empty(3)
         K.track_into(arm.p_world_tip[0], arm.R_world_face[0], arm.J_world_tip[0], q,
                      ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], self.q_rest,
-                     self.length_scale, g.k_position, g.k_normal, g.k_null, g.damping,
+                     self.length_scale, k_p, k_n, g.k_null, g.damping,
                      np.asarray(g.joint_scale, dtype=float), self._work, J5, dq, e_p, e_n)
-        return dq * self._stop_scale(t)
+        return dq
 
     def _dq_tip(self, arm: ArmKinematics) -> np.ndarray:
         """Tip velocity of the last command [m/s]."""
@@ -270,7 +304,7 @@ class Catcher:
         if s >= 1.0:
             self._ramp_done = True
             return 0.0
-        return float(1.0 - smoothstep5(np.array(s))[0])
+        return float(1.0 - smoothstep7(np.array(s))[0])
 
     # -- references -----------------------------------------------------------------------
 
@@ -330,7 +364,7 @@ class Catcher:
         tau = t - self._behaviour_t
         if ctrl.after == "roll":
             duration = 0.4
-            s, ds = smoothstep5(np.array([tau / duration]))
+            s, ds = smoothstep7(np.array([tau / duration]))
             angle = ctrl.roll_tilt * s
             axis = np.array([[0.0, 1.0, 0.0]])  # tilt toward +x, away from the base
             n_d = np.concatenate([np.sin(angle), [0.0], np.cos(angle)])[None]
@@ -340,7 +374,7 @@ class Catcher:
             return TipReference(self._hold_p, np.zeros((1, 3)), n_d, w_d)
         duration = 0.15
         direction = normalize(np.array([[0.0, -np.sign(self._hold_p[0, 1] or 1.0), 1.0]]))
-        s, ds = smoothstep5(np.array([tau / duration]))
+        s, ds = smoothstep7(np.array([tau / duration]))
         a_cmd = direction * (ctrl.toss_speed * ds / duration)
         if tau >= duration and self.stop_started_t is None:
             self.stop_started_t = t

@@ -137,6 +137,12 @@ def track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
 
 
 @njit(**JIT)
+def smoothstep7(s):
+    s = min(max(s, 0.0), 1.0)
+    return s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3), 140 * s**3 * (1 - s) ** 3
+
+
+@njit(**JIT)
 def smoothstep5(s):
     s = min(max(s, 0.0), 1.0)
     return s**3 * (10 - 15 * s + 6 * s**2), 30 * s**2 * (1 - s) ** 2
@@ -157,7 +163,7 @@ def spline_at_into(t, t0, t_c, coeffs, n0, axis, angle, p, v, n, w):
                 dr = dr * s + k * coeffs[k, r]
         p[r] = pr
         v[r] = dr / duration
-    step, dstep = smoothstep5((t - t0) / duration)
+    step, dstep = smoothstep7((t - t0) / duration)
     alpha = angle * step
     alpha_dot = angle * dstep / duration
     ca, sa = np.cos(alpha), np.sin(alpha)
@@ -197,6 +203,18 @@ def stop_into(t, t_c, slowdown, p_c, v_c, a_c, p_ref, v_ref, a_ref):
         p_ref[r] = p_c[r] + T * (v_c[r] * (1.0 - w4) / 4.0 + b * (1.0 / 20.0 - w4 / 4.0 + w4 * w / 5.0))
         v_ref[r] = w**3 * (v_c[r] + b * s)
         a_ref[r] = w**2 * (b - 3.0 * v_c[r] - 4.0 * b * s) / T
+
+
+@njit(**JIT)
+def follow_through_into(t, dt, t_c, slowdown, p_c, v_c, a_c, n_c, standoff, p_d, v_d, n_d, w_d):
+    """After a partial match: the tip moves along the stopping path of (p_c, v_c, a_c)
+    offset by the standoff under the contact normal ``n_c``, which it holds (the
+    tick's reference sampled mid-step, as :func:`spline_into`)."""
+    stop_into(t + 0.5 * dt, t_c, slowdown, p_c, v_c, a_c, p_d, v_d, w_d)
+    for r in range(3):
+        p_d[r] = p_d[r] - standoff * n_c[r] - 0.5 * dt * v_d[r]
+        n_d[r] = n_c[r]
+        w_d[r] = 0.0
 
 
 @njit(**JIT)

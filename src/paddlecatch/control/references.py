@@ -7,8 +7,9 @@ ball (along the contact normal). With position, velocity and acceleration
 matched, the gap to the ball before contact is (1/6) |j_c| |t - t_c|^3 > 0:
 the paddle closes in from behind and touches at t_c with zero relative
 velocity, and the motion is continuous up to jerk across the switch. Meanwhile
-the face normal turns at a minimum-jerk rate about ``n0 x n_c`` from its start
-direction ``n0`` to ``n_c``.
+the face normal turns about ``n0 x n_c`` from its start direction ``n0`` to
+``n_c`` along a degree-7 smooth step (zero rate, angular acceleration and jerk
+at both ends).
 
 Stage 2: the ball itself gets a reference - a velocity cubic that brings its
 velocity from ``v_c`` (acceleration ``a_c``) to rest over the slowdown time
@@ -36,7 +37,7 @@ import numpy as np
 from paddlecatch.control.splines import (
     polynomial_eval,
     septic_coefficients,
-    smoothstep5,
+    smoothstep7,
     stop_initial_jerk,
     stop_profile,
 )
@@ -121,7 +122,7 @@ class InterceptSpline(NamedTuple):
         duration = self.t_c - self.t0
         s = (np.broadcast_to(t, self.t0.shape) - self.t0) / duration
         p, v, _ = polynomial_eval(self.coeffs, s, duration)
-        step, dstep = smoothstep5(s)
+        step, dstep = smoothstep7(s)
         alpha = self.angle * step
         alpha_dot = self.angle * dstep / duration
         u_x_n0 = np.cross(self.axis, self.n0)

@@ -107,6 +107,15 @@ def quintic_eval(
     return p, dp / T, ddp / T**2
 
 
+def smoothstep7(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Degree-7 smooth step 35 s^4 - 84 s^5 + 70 s^6 - 20 s^7 and its derivative
+    140 s^3 (1 - s)^3, s clipped to [0, 1]: velocity, acceleration and jerk are
+    zero at both ends, so a motion that starts or ends with it has no jerk jump
+    (Franka checks jerk)."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3), 140 * s**3 * (1 - s) ** 3
+
+
 def smoothstep5(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-jerk step 10 s^3 - 15 s^4 + 6 s^5 and its derivative d/ds, s clipped to [0, 1]."""
     s = np.clip(s, 0.0, 1.0)

@@ -188,16 +188,15 @@ def references(
     B = len(cands)
     moving = v0_tip is not None
     t_start = np.full(B, float(t0)) if moving else start_times(system, cands, t0, p0_tip)
+    # a partial match scales the whole contact state: the paddle then follows
+    # through along the scaled stopping path (stage 2 of the scaled reference)
     v_c, a_c = match * cands.v_ball, match * cands.a_ball
     spline = InterceptSpline.build(
-        t_start, cands.t_c, np.broadcast_to(p0_tip, (B, 3)), cands.p_tip,
-        v_c, cands.a_ball if match == 1.0 else a_c,
+        t_start, cands.t_c, np.broadcast_to(p0_tip, (B, 3)), cands.p_tip, v_c, a_c,
         match * stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown),
         cands.face[:, None] * n0, cands.n_c,
         v0=None if not moving else np.broadcast_to(v0_tip, (B, 3)),
         a0=None if not moving else np.broadcast_to(a0_tip, (B, 3)),
     )
-    ball_ref = BallStopReference(
-        cands.t_c, cands.slowdown, cands.p_ball, v_c, cands.a_ball, cands.n_c
-    )
+    ball_ref = BallStopReference(cands.t_c, cands.slowdown, cands.p_ball, v_c, a_c, cands.n_c)
     return spline, ball_ref

@@ -37,6 +37,10 @@ class PlannerConfig:
         normal_speed_margin: in stage 2 the tip's realised normal velocity may
             differ from the commanded one by at most this fraction of the
             stickiness, or the ball would bounce off [-].
+        limit_margin: (``panda`` profile) a candidate's rolled-out joint speed,
+            acceleration and jerk must stay below this fraction of Franka's
+            limits - below the joint-limit filter's own margin, so the filter
+            does not act on a planned motion [-].
         max_replans: after an unplanned separation (a bounce, a ball rolling
             off the rim) the catcher replans from the ball's state at most this
             many times per episode (0: never) [-].
@@ -58,6 +62,7 @@ class PlannerConfig:
     approach_time_factor: float = 2.5
     min_approach_time: float = 0.15
     max_replans: int = 4
+    limit_margin: float = 0.9
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

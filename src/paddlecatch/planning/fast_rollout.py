@@ -10,7 +10,9 @@ changing any result that is computed:
   start pose, every error is exactly zero), so its rollout starts there;
 * ``stage1_only``: stop at the intercept - enough for the contact checks and
   the condition number; stage 2 is then unrolled only for the candidates the
-  planner is about to choose.
+  planner is about to choose. The peak joint speed, acceleration and jerk are
+  then those of stage 1 alone (the command of the contact tick, the first of
+  stage 2, is left out).
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ import numpy as np
 from numba import njit, prange
 
 from paddlecatch.control import kernels as K
-from paddlecatch.control.limiter import limit_arrays, limit_command
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.system import CatchSystem
@@ -28,7 +29,7 @@ from paddlecatch.planning.system import CatchSystem
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
-    hold_time, disc_radius, stage1_only, skip_wait, enforce, lim, d_joint, dq_init, ddq_init,
+    hold_time, disc_radius, stage1_only, skip_wait, follow, d_joint, dq_init, ddq_init,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c,
 ):
     Rp, pp, R7, p7 = kin
@@ -45,6 +46,8 @@ def _rollouts(
     low = np.full(B, np.inf)
     max_dq = np.zeros((B, 7))
     max_nse = np.zeros(B)
+    max_acc = np.zeros((B, 7))
+    max_jrk = np.zeros((B, 7))
     for b in prange(B):
         work = K.new_work()
         q = q0.copy()
@@ -54,7 +57,7 @@ def _rollouts(
         p_d, v_d, n_d, w_d = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
         p_ref, v_ref, a_ref = np.empty(3), np.empty(3), np.empty(3)
         v_spline_c = np.empty(3)
-        v_lim, a_lim, dq_lim, a_new = dq_init.copy(), ddq_init.copy(), np.empty(7), np.empty(7)
+        dq_prev, acc_prev = dq_init.copy(), ddq_init.copy()
         n_prev = n_c[b].copy()
         p_prev = np.zeros(3)
         v_cmd_prev = np.zeros(3)
@@ -70,6 +73,9 @@ def _rollouts(
             if k < k_contact:
                 K.spline_into(t, dt, t0[b], t_c[b], coeffs[b], n0[b], axis[b], angle[b],
                               p_d, v_d, n_d, w_d)
+            elif follow:  # partial match: the tip follows through along the stopping path
+                K.follow_through_into(t, dt, t_c[b], slowdown[b], p_c[b], v_c[b], a_c[b], n_c[b],
+                                      standoff, p_d, v_d, n_d, w_d)
             else:
                 K.stop_into(t, t_c[b], slowdown[b], p_c[b], v_c[b], a_c[b], p_ref, v_ref, a_ref)
                 K.decelerate_into(p_ref, v_ref, p_ref, v_ref, a_ref, n_c[b], n_prev, g_world,
@@ -78,19 +84,20 @@ def _rollouts(
                 n_prev[:] = n_d
             K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
                          k_p, k_n, k_0, mu, d_joint, work, J5, dq, e_p, e_n)
-            if enforce:  # the joint-limit filter of the panda profile
-                limit_command(dq, q, v_lim, a_lim, lim, dt, dq_lim, a_new)
-                dq[:] = dq_lim
-                v_lim[:] = dq_lim
-                a_lim[:] = a_new
             ep = np.sqrt(e_p[0] ** 2 + e_p[1] ** 2 + e_p[2] ** 2)
             en = np.arcsin(min(np.sqrt(e_n[0] ** 2 + e_n[1] ** 2 + e_n[2] ** 2), 1.0))
             max_pos[b] = max(max_pos[b], ep)
             max_nrm[b] = max(max_nrm[b], en)
             nz = R_face[2, 2]
             low[b] = min(low[b], p_tip[2] - disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0)))
-            for j in range(7):
-                max_dq[b, j] = max(max_dq[b, j], abs(dq[j]))
+            if not (stage1_only and k == k_contact):  # stage 1's own motion only
+                for j in range(7):
+                    max_dq[b, j] = max(max_dq[b, j], abs(dq[j]))
+                    acc_j = (dq[j] - dq_prev[j]) / dt
+                    max_acc[b, j] = max(max_acc[b, j], abs(acc_j))
+                    max_jrk[b, j] = max(max_jrk[b, j], abs((acc_j - acc_prev[j]) / dt))
+                    dq_prev[j] = dq[j]
+                    acc_prev[j] = acc_j
             if k == k_contact:
                 c_vel[b] = np.sqrt(sum([((p_tip[r] - p_prev[r]) / dt - v_spline_c[r]) ** 2
                                         for r in range(3)]))
@@ -108,7 +115,7 @@ def _rollouts(
             v_cmd_prev[:] = v_d
             n_cmd_prev[:] = n_d
             p_prev[:] = p_tip
-    return max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse
+    return max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc, max_jrk
 
 
 def fast_rollout(
@@ -121,12 +128,16 @@ def fast_rollout(
     stage1_only: bool = False,
     dq0: np.ndarray | None = None,
     ddq0: np.ndarray | None = None,
+    follow_through: bool = False,
 ) -> RolloutResult:
     """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result).
 
     ``dq0``, ``ddq0`` (7,): the arm's joint velocity [rad/s] and acceleration
     [rad/s^2] at ``t0`` (default rest) - a replan starts from a moving arm; the
-    joint-limit filter continues from that state.
+    acceleration and jerk of the first commands are measured from that state.
+    ``follow_through``: after t_c the tip follows through along the (scaled)
+    stopping path with the contact normal held, instead of stage 2 - what the
+    catcher does after a partial match (:func:`paddlecatch.control.kernels.follow_through_into`).
     """
     ctrl, gains = system.controller, system.controller.gains
     kin = system.kinematics
@@ -142,7 +153,7 @@ def fast_rollout(
         system.physics.dt, float(t0), system.physics.g_world, system.standoff,
         (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp, ctrl.max_normal_rate),
         system.planner.hold_time, system.robot.paddle.radius, stage1_only, skip_wait,
-        system.profile.enforce_limits, limit_arrays(system.profile.limits),
+        follow_through,
         np.asarray(gains.joint_scale, dtype=float), dq0, ddq0,
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,

@@ -119,7 +119,27 @@ def accept(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
     }
     if stage1_only:
         del checks["keeps_ball_on_paddle"]
+    if system.profile.enforce_limits:
+        checks["within_limits"] = within_limits(system, result)
     return checks
+
+
+def limit_ratios(system: CatchSystem, result: RolloutResult) -> np.ndarray:
+    """(B, 3) worst ratio over the joints of each candidate's peak joint speed,
+    acceleration and jerk to Franka's limits."""
+    lim = system.profile.limits
+    return np.stack([
+        (result.max_joint_speed / lim.dq_max).max(axis=1),
+        (result.max_joint_accel / lim.ddq_max).max(axis=1),
+        (result.max_joint_jerk / lim.dddq_max).max(axis=1),
+    ], axis=1)
+
+
+def within_limits(system: CatchSystem, result: RolloutResult) -> np.ndarray:
+    """(B,) whether the rolled-out (unfiltered) motion keeps every joint's speed,
+    acceleration and jerk within ``limit_margin`` of Franka's limits - then the
+    episode's joint-limit filter has nothing to change."""
+    return np.all(limit_ratios(system, result) <= system.planner.limit_margin, axis=1)
 
 
 def _reason(counts: dict[str, int]) -> str:

@@ -18,7 +18,8 @@ fewer ticks:
 6. ``panda`` profile, when no candidate can match the ball's velocity within
    Franka's limits: the **best partial match** - the paddle meets the ball with
    a fraction ``match`` of its velocity, for the largest fraction in
-   :data:`MATCH_LEVELS` some candidate reaches within the limits, and among
+   :data:`MATCH_LEVELS` for which some candidate's whole motion - stage 1 and
+   the paddle's follow-through after contact - stays within the limits, and among
    those the candidate that leaves the least relative speed (then the lowest
    condition number). The ball will bounce; the catcher replans from the
    ball's new state (:mod:`paddlecatch.control.catcher`).
@@ -50,7 +51,7 @@ from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
 from paddlecatch.robot.profiles import get_profile
 
 LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
-MATCH_LEVELS = (0.8, 0.6, 0.4, 0.2, 0.0)  # partial-match fractions tried, best first
+MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
 REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
 
 
@@ -61,7 +62,12 @@ def _subset(spline: InterceptSpline, ball_ref: BallStopReference, rows: np.ndarr
 class _Search:
     """Rollouts of one planning problem (the arm's state, the candidates, one match level)."""
 
-    def __init__(self, system, q0, t0, cands, spline, ball_ref, dq0, ddq0):
+    def __init__(self, system, q0, t0, cands, spline, ball_ref, dq0, ddq0, follow_through=False):
+        """``follow_through``: a partial match - evaluate stage 1 together with the
+        paddle's follow-through (stage 2 of the scaled reference, which the
+        catcher follows until the ball settles or a replan takes over), without
+        the stage-2 check that the ball stays on the paddle."""
+        self.follow_through = follow_through
         self.system, self.q0, self.t0, self.cands = system, q0, t0, cands
         self.spline, self.ball_ref, self.dq0, self.ddq0 = spline, ball_ref, dq0, ddq0
         self.kappa = np.full(len(cands), np.nan)  # nan: not evaluated yet
@@ -69,10 +75,15 @@ class _Search:
 
     def rollout(self, rows, stage1_only):
         sp, br = _subset(self.spline, self.ball_ref, rows)
+        whole = self.follow_through or not stage1_only
         result = fast_rollout(self.system, self.q0, self.t0, self.cands.face[rows], sp, br,
-                              stage1_only=stage1_only, dq0=self.dq0, ddq0=self.ddq0)
+                              stage1_only=not whole, dq0=self.dq0, ddq0=self.ddq0,
+                              follow_through=self.follow_through)
         ok = np.ones(len(rows), dtype=bool)
-        for mask in accept(self.system, result, stage1_only=stage1_only).values():
+        checks = accept(self.system, result, stage1_only=not whole)
+        if self.follow_through:
+            checks.pop("keeps_ball_on_paddle", None)
+        for mask in checks.values():
             ok &= mask
         return result, ok
 
@@ -188,20 +199,44 @@ def plan_realtime(
 
 def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, strides, keep,
                    counts):
-    """The best partial match within the limits (see the module docstring), or None."""
+    """The best partial match within the limits (see the module docstring), or None.
+
+    Whether some candidate fits the limits is (nearly) monotonic in the match
+    fraction, so the largest fitting level of :data:`MATCH_LEVELS` is found by
+    bisection: three or four searches instead of ten.
+    """
     speed = np.linalg.norm(cands.v_ball, axis=1)
-    for match in MATCH_LEVELS:
+    found = {}
+
+    def search_level(i: int):
+        match = MATCH_LEVELS[i]
         spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
                                       match=match, v0_tip=v0_tip, a0_tip=a0_tip)
-        search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0)
+        search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0,
+                         follow_through=True)
         search.coarse_to_fine(strides, keep, speed)
         counts[f"partial_{match:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
         finite = np.flatnonzero(np.isfinite(search.kappa))
-        if len(finite):
-            best = int(finite[np.lexsort((search.kappa[finite], speed[finite]))[0]])
-            return make_plan(cands, spline, ball_ref, best, float(search.kappa[best]),
-                             search.q_contact[best], match=match)
-    return None
+        if not len(finite):
+            return None
+        best = int(finite[np.lexsort((search.kappa[finite], speed[finite]))[0]])
+        return make_plan(cands, spline, ball_ref, best, float(search.kappa[best]),
+                         search.q_contact[best], match=match)
+
+    lo, hi = 0, len(MATCH_LEVELS) - 1  # MATCH_LEVELS is best first: find the first that fits
+    last = search_level(hi)
+    if last is None:
+        return None
+    found[hi] = last
+    while lo < hi:
+        mid = (lo + hi) // 2
+        plan = search_level(mid)
+        if plan is None:
+            lo = mid + 1
+        else:
+            found[mid] = plan
+            hi = mid
+    return found[hi]
 
 
 def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.ndarray) -> str:

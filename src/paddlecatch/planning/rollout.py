@@ -21,7 +21,6 @@ from paddlecatch.control.references import (
     at_midstep,
     decelerate_reference,
 )
-from paddlecatch.control.limiter import limit_arrays, limit_command
 from paddlecatch.control.tracking import track_step
 from paddlecatch.planning.system import CatchSystem
 
@@ -41,6 +40,9 @@ class RolloutResult(NamedTuple):
         max_normal_speed_error: stage 2's worst error of the tip's realised
             normal velocity against the commanded one [m/s]: the paddle must
             not hit (or leave) the ball faster than the stickiness allows.
+        max_joint_accel: (B, 7) peak |finite-difference acceleration| of the
+            commands [rad/s^2]; max_joint_jerk: (B, 7) the same for jerk
+            [rad/s^3] (the arm starts at rest: the commands before are 0).
     """
 
     max_position_error: np.ndarray
@@ -53,6 +55,8 @@ class RolloutResult(NamedTuple):
     min_disc_height: np.ndarray
     max_joint_speed: np.ndarray
     max_normal_speed_error: np.ndarray
+    max_joint_accel: np.ndarray
+    max_joint_jerk: np.ndarray
 
 
 def _where(mask: np.ndarray, a: TipReference, b: TipReference) -> TipReference:
@@ -86,14 +90,14 @@ def rollout(
     out = RolloutResult(
         np.zeros(B), np.zeros(B), np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf),
         np.tile(q0, (B, 1)), np.zeros((B, 5, 7)), np.full(B, np.inf), np.zeros((B, 7)), np.zeros(B),
+        np.zeros((B, 7)), np.zeros((B, 7)),
     )
+    dq_prev, acc_prev = np.zeros((B, 7)), np.zeros((B, 7))
     v_cmd_prev = np.zeros((B, 3))
     radius = system.robot.paddle.radius
     p_prev = np.zeros((B, 3))
     n_prev_cmd = np.zeros((B, 3))
     spline_v_c = spline.at(spline.t_c).v_d
-    limits = limit_arrays(system.profile.limits) if system.profile.enforce_limits else None
-    v_lim, a_lim = np.zeros((B, 7)), np.zeros((B, 7))
     for k in range(int(k_end.max()) + 1):
         rows = np.flatnonzero(k_end >= k)
         t = t0 + k * dt
@@ -111,11 +115,6 @@ def rollout(
         ref = _where(stage1, ref1, ref2)
         n_prev[rows] = np.where(stage1[:, None], n_prev[rows], ref2.n_d)
         res = track_step(arm, q[rows], ref, system.q_start, system.length_scale, gains)
-        if limits is not None:  # the panda profile's joint-limit filter, row by row
-            for i, r in enumerate(rows):
-                dq_out, a_out = np.empty(7), np.empty(7)
-                limit_command(res.dq[i], q[r], v_lim[r], a_lim[r], limits, dt, dq_out, a_out)
-                res.dq[i], v_lim[r], a_lim[r] = dq_out, dq_out, a_out
         e_p = np.linalg.norm(res.e_p, axis=1)
         e_n = np.arcsin(np.clip(np.linalg.norm(res.e_n, axis=1), 0.0, 1.0))
         out.max_position_error[rows] = np.maximum(out.max_position_error[rows], e_p)
@@ -123,6 +122,11 @@ def rollout(
         low = disc_lowest_point(arm.p_world_tip, arm.R_world_face[:, :, 2], radius)
         out.min_disc_height[rows] = np.minimum(out.min_disc_height[rows], low)
         out.max_joint_speed[rows] = np.maximum(out.max_joint_speed[rows], np.abs(res.dq))
+        acc = (res.dq - dq_prev[rows]) / dt
+        out.max_joint_accel[rows] = np.maximum(out.max_joint_accel[rows], np.abs(acc))
+        out.max_joint_jerk[rows] = np.maximum(out.max_joint_jerk[rows],
+                                              np.abs((acc - acc_prev[rows]) / dt))
+        dq_prev[rows], acc_prev[rows] = res.dq, acc
         at_contact = k == k_contact[rows]
         if at_contact.any():
             c = rows[at_contact]
