@@ -68,6 +68,9 @@ def make_parser() -> argparse.ArgumentParser:
                      help=f"scenario name: {', '.join(scenario_names())} (default drop-down)")
     run.add_argument("--scenario-file", type=Path, help="TOML scenario file (see README)")
     run.add_argument("--seed", type=_seed, help="seed of the random throw (random only)")
+    run.add_argument("--throws", choices=("human", "gentle"), default=None,
+                     help="random throw distribution: human-like (default) or gentle lobs "
+                          "to a paddle held up (random only)")
     run.add_argument("--slowdown", type=_finite_float,
                      help="slowdown time T_s [s] (default: the planner chooses)")
     run.add_argument("--after", choices=AFTER_REST_BEHAVIOURS,
@@ -82,6 +85,8 @@ def make_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="run many random throws in parallel and report")
     ev.add_argument("--n", type=_positive_int, default=200, help="number of throws (default 200)")
     ev.add_argument("--seed", type=_seed, default=0, help="first seed (default 0)")
+    ev.add_argument("--throws", choices=("human", "gentle"), default="human",
+                    help="throw distribution: human-like (default) or gentle lobs to a paddle held up")
     ev.add_argument("--jobs", type=_positive_int, default=None, help="processes (default: cores)")
     ev.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
     ev.add_argument("--slowdown", type=_finite_float, help="slowdown time T_s [s]")
@@ -125,13 +130,15 @@ def _resolve_scenario(args):
     if args.scenario_file is not None:
         if args.scenario is not None:
             raise ScenarioError("scenario", "give a scenario name or --scenario-file, not both")
-        if args.seed is not None:
-            raise ScenarioError("--seed", "applies to the random scenario only")
+        if args.seed is not None or args.throws is not None:
+            raise ScenarioError("--seed", "--seed and --throws apply to the random scenario only")
         return load_scenario_file(args.scenario_file)
     name = args.scenario or "drop-down"
     if args.seed is not None and name != RANDOM:
         raise ScenarioError("--seed", f"applies to the random scenario only, not {name!r}")
-    return ScenarioSpec(get_scenario(name, args.seed))
+    if args.throws is not None and name != RANDOM:
+        raise ScenarioError("--throws", f"applies to the random scenario only, not {name!r}")
+    return ScenarioSpec(get_scenario(name, args.seed, args.throws or "human"))
 
 
 def cmd_run(args) -> int:
@@ -219,6 +226,10 @@ def cmd_scenarios(args) -> int:
     p = ", ".join(f"{x:+.3f}" for x in ex.p_world)
     v = ", ".join(f"{x:+.3f}" for x in ex.v_world)
     print(f"{'':<12} e.g. seed 0: p_world ({p}), v_world ({v})")
+    print(f"{'':<12} --throws gentle: lobs from a hand 0.15-0.3 m from a paddle held up, "
+          "0.05-0.15 m above its face, 0.2-0.35 s of flight (arm paddle-up)")
+    print("\nscenarios marked 'paddle-up' start the arm at the paddle-up pose "
+          "(face level at (0.45, 0, 0.45) m); the others at the ready pose")
     return EXIT_OK
 
 
@@ -227,7 +238,8 @@ def cmd_eval(args) -> int:
     from paddlecatch.evaluate import evaluate, format_report, write_report
 
     build_system(args.robot, args.slowdown)  # validate before starting workers
-    report = evaluate(args.n, args.seed, args.jobs, args.robot, args.slowdown, progress=True)
+    report = evaluate(args.n, args.seed, args.jobs, args.robot, args.slowdown, progress=True,
+                      throws=args.throws)
     path = write_report(report, args.out)
     print(format_report(report))
     print(f"report: {path}")

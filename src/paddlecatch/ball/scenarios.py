@@ -155,10 +155,69 @@ class ThrowDistribution:
         )
 
 
-def get_scenario(name: str, seed: int | None = None) -> Scenario:
-    """A named scenario, or ``random`` with ``seed`` (default 0)."""
+@dataclass(frozen=True)
+class GentleThrows:
+    """Gentle lobs to a Panda holding its paddle up (``--throws gentle``).
+
+    A hand ``distance_range`` from the paddle's axis, ``height_range`` above its
+    face, lobs the ball to a point within ``target_radius`` of the face centre
+    with a flight time in ``flight_time_range``; the initial velocity is the
+    ballistic one. Draws are repeated until the release point and the whole
+    path up to the face lie inside the workspace hemisphere (``workspace_radius``).
+    The ball starts above the face and outside the disc, so it meets the face
+    from above. The arm starts paddle-up.
+
+    Attributes:
+        distance_range: horizontal release distance from the paddle centre [m].
+        height_range: release height above the face [m].
+        flight_time_range: time from release to the face [s].
+        target_radius: landing point's largest distance from the face centre [m].
+        workspace_radius: the path stays within this distance of the base [m].
+    """
+
+    distance_range: tuple[float, float] = (0.15, 0.3)
+    height_range: tuple[float, float] = (0.05, 0.15)
+    flight_time_range: tuple[float, float] = (0.2, 0.35)
+    target_radius: float = 0.03
+    workspace_radius: float = 0.8
+
+    def sample(self, seed: int, gravity: float = 9.81) -> Scenario:
+        """The gentle lob of ``seed`` (reproducible)."""
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError("seed", f"got {seed!r}", "an integer >= 0")
+        rng = np.random.default_rng(int(seed))
+        ux, uy, uz = PADDLE_UP_TIP_WORLD
+        z_face = uz + 0.0335 + 0.0075  # ball centre resting on the face
+        g = np.array([0.0, 0.0, -gravity])
+        while True:
+            az, d = rng.uniform(-np.pi, np.pi), rng.uniform(*self.distance_range)
+            p0 = np.array([ux + d * np.cos(az), uy + d * np.sin(az),
+                           z_face + rng.uniform(*self.height_range)])
+            r, phi = self.target_radius * np.sqrt(rng.uniform()), rng.uniform(0, 2 * np.pi)
+            target = np.array([ux + r * np.cos(phi), uy + r * np.sin(phi), z_face])
+            flight = rng.uniform(*self.flight_time_range)
+            v0 = (target - p0 - 0.5 * g * flight**2) / flight
+            t = np.linspace(0.0, flight, 50)[:, None]
+            path = p0 + v0 * t + 0.5 * g * t**2
+            if np.all(np.linalg.norm(path, axis=1) <= self.workspace_radius):
+                break
+        return Scenario(
+            RANDOM, f"random gentle lob, seed {seed}", tuple(float(v) for v in p0),
+            tuple(float(v) for v in v0), int(seed), q_start=PADDLE_UP_POSE,
+        )
+
+
+THROW_DISTRIBUTIONS = {"human": ThrowDistribution, "gentle": GentleThrows}
+
+
+def get_scenario(name: str, seed: int | None = None, throws: str = "human") -> Scenario:
+    """A named scenario, or ``random`` with ``seed`` (default 0) drawn from the
+    ``throws`` distribution (``human``: human-like throws; ``gentle``: lobs to a
+    paddle held up)."""
+    if throws not in THROW_DISTRIBUTIONS:
+        raise ConfigError("throws", f"unknown distribution {throws!r}", ", ".join(THROW_DISTRIBUTIONS))
     if name == RANDOM:
-        return ThrowDistribution().sample(0 if seed is None else seed)
+        return THROW_DISTRIBUTIONS[throws]().sample(0 if seed is None else seed)
     if name not in NAMED_SCENARIOS:
         valid = ", ".join([*NAMED_SCENARIOS, RANDOM])
         raise ConfigError("scenario", f"unknown scenario {name!r}", valid)

@@ -16,7 +16,12 @@ import numpy as np
 from numba import njit
 
 from paddlecatch.control import kernels as K
-from paddlecatch.control.references import BallStopReference, InterceptSpline, contact_normal
+from paddlecatch.control.references import (
+    BallStopReference,
+    InterceptSpline,
+    contact_normal,
+    normalize,
+)
 from paddlecatch.control.splines import stop_initial_jerk, stop_profile
 from paddlecatch.planning.system import CatchSystem
 
@@ -191,12 +196,19 @@ def references(
     # a partial match scales the whole contact state: the paddle then follows
     # through along the scaled stopping path (stage 2 of the scaled reference)
     v_c, a_c = match * cands.v_ball, match * cands.a_ball
+    n_start = cands.face[:, None] * n0
+    n_c, p_tip = cands.n_c, cands.p_tip
+    if match < 1.0:
+        # the less of the ball's velocity the paddle takes, the less it turns toward
+        # the catching normal (a plain block keeps its face where it is)
+        n_c = normalize(match * cands.n_c + (1.0 - match) * n_start)
+        p_tip = cands.p_ball - system.standoff * n_c
     spline = InterceptSpline.build(
-        t_start, cands.t_c, np.broadcast_to(p0_tip, (B, 3)), cands.p_tip, v_c, a_c,
+        t_start, cands.t_c, np.broadcast_to(p0_tip, (B, 3)), p_tip, v_c, a_c,
         match * stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown),
-        cands.face[:, None] * n0, cands.n_c,
+        n_start, n_c,
         v0=None if not moving else np.broadcast_to(v0_tip, (B, 3)),
         a0=None if not moving else np.broadcast_to(a0_tip, (B, 3)),
     )
-    ball_ref = BallStopReference(cands.t_c, cands.slowdown, cands.p_ball, v_c, a_c, cands.n_c)
+    ball_ref = BallStopReference(cands.t_c, cands.slowdown, cands.p_ball, v_c, a_c, n_c)
     return spline, ball_ref

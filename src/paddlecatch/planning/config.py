@@ -41,6 +41,10 @@ class PlannerConfig:
             acceleration and jerk must stay below this fraction of Franka's
             limits - below the joint-limit filter's own margin, so the filter
             does not act on a planned motion [-].
+        max_partial_mismatch: (``panda`` profile) a partial match may leave at
+            most this relative speed at contact [m/s]: the ball rebounds at
+            about e times it, slow enough to be caught again after a replan;
+            beyond it the throw is ``infeasible``.
         max_replans: after an unplanned separation (a bounce, a ball rolling
             off the rim) the catcher replans from the ball's state at most this
             many times per episode (0: never) [-].
@@ -63,6 +67,7 @@ class PlannerConfig:
     min_approach_time: float = 0.15
     max_replans: int = 4
     limit_margin: float = 0.9
+    max_partial_mismatch: float = 1.5
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

@@ -211,8 +211,9 @@ def make_plan(cands: Candidates, spline: InterceptSpline, ball_ref: BallStopRefe
     return InterceptPlan(
         t_start=float(spline.t0[best]), t_c=float(cands.t_c[best]),
         p_ball=cands.p_ball[best].copy(), v_ball=cands.v_ball[best].copy(),
-        a_ball=cands.a_ball[best].copy(), p_tip=cands.p_tip[best].copy(),
-        n_c=cands.n_c[best].copy(), face=int(cands.face[best]),
+        a_ball=cands.a_ball[best].copy(),
+        p_tip=InterceptSpline(*(x[one] for x in spline)).at(cands.t_c[best]).p_d[0],
+        n_c=ball_ref.n_c[best].copy(), face=int(cands.face[best]),
         slowdown=float(cands.slowdown[best]), condition_number=kappa,
         q_contact=np.array(q_contact, dtype=float),
         spline=InterceptSpline(*(x[one] for x in spline)),

@@ -186,13 +186,22 @@ def plan_realtime(
         counts["stage1_rollouts"] = int(np.sum(~np.isnan(search.kappa)))
         counts["stage1_passed"] = int(np.sum(np.isfinite(search.kappa)))
         counts["whole_rollouts"] = tried
+        partial = None
         if plan is None and system.profile.enforce_limits:
-            plan = _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0,
-                                  strides, keep, counts)
+            partial = _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0,
+                                     strides, keep, counts)
+            if partial is not None and partial.mismatch <= system.planner.max_partial_mismatch:
+                plan = partial
     reason, infeasible = _why(plan, counts), False
     if plan is None and n and system.profile.enforce_limits and not moving:
         binding = binding_limit(system, ball, t_now, q0)
         if binding:
+            if partial is not None:
+                binding += (f"; within the limits the best partial match leaves "
+                            f"{partial.mismatch:.2f} m/s at contact (at most "
+                            f"{system.planner.max_partial_mismatch} m/s can be caught again)")
+            else:
+                binding += "; within the limits the paddle cannot even reach the ball's path in time"
             reason, infeasible = binding, True
     return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
 
@@ -200,6 +209,9 @@ def plan_realtime(
 def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, strides, keep,
                    counts):
     """The best partial match within the limits (see the module docstring), or None.
+
+    Plans whatever relative speed the match leaves; the caller compares it
+    with ``planner.max_partial_mismatch``.
 
     Whether some candidate fits the limits is (nearly) monotonic in the match
     fraction, so the largest fitting level of :data:`MATCH_LEVELS` is found by
@@ -257,8 +269,7 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
             f"the paddle at {speed:.2f} m/s along ({direction[0]:+.2f}, {direction[1]:+.2f}, "
             f"{direction[2]:+.2f}) (Cartesian limit {cart} m/s), and {JOINT_NAMES[j]} at "
             f"{rollout.max_joint_speed[0, j]:.2f} rad/s, {ratios[j]:.1f}x its "
-            f"{system.profile.limits.dq_max[j]} rad/s velocity limit; within the limits the "
-            f"paddle cannot even reach the ball's path in time")
+            f"{system.profile.limits.dq_max[j]} rad/s velocity limit")
 
 
 def _why(plan, counts: dict) -> str:
