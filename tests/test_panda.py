@@ -72,19 +72,35 @@ def test_limited_arm_plans_the_best_partial_match_and_says_what_it_leaves(system
     assert plan.as_dict()["planned_mismatch"] == pytest.approx(plan.mismatch)
 
 
-def test_bounce_triggers_a_replan_from_the_moving_arm(short_drop_panda):
+def test_bounce_triggers_a_replan_then_the_paddle_settles_the_ball(short_drop_panda):
     ep = short_drop_panda
     first = int(np.flatnonzero(ep.paddle_event != ContactEvent.NONE)[0])
     assert ep.paddle_event[first] == ContactEvent.BOUNCE  # partial match: it bounces
     assert ep.replans, "no replan after the bounce"
     assert 0.0 < ep.replans[0][0] - ep.t[first] <= 0.01  # asked for within a few ticks
-    found = [(t, r) for t, r in ep.replans if r.plan is not None]
-    assert found, "no replan found an intercept"
-    t_replan, result = found[0]
-    assert result.plan.t_c > t_replan
-    assert result.plan.t_start == pytest.approx(t_replan)  # it starts at once ...
-    k = int(round(t_replan / ep.system.physics.dt))
-    assert np.abs(ep.dq[k]).max() > 1e-3  # ... from a moving arm
+    if not any(r.plan is not None for _, r in ep.replans):
+        assert np.any(ep.phase == Phase.SETTLE)  # no intercept within the limits: settle
+    outcome, reason, details = classify(ep)
+    assert outcome == "caught", reason
+    assert details["contacts"] >= 2
+
+
+def test_replan_from_a_moving_arm_finds_the_same_intercept(system):
+    """Mid-approach, the ball's state and the arm's motion give back the plan."""
+    scenario = get_scenario("drop-down")
+    ep = run_episode(system, scenario)
+    plan = ep.plan.plan
+    dt = system.physics.dt
+    k = int(round((plan.t_start + 0.5 * (plan.t_c - plan.t_start)) / dt))
+    assert np.abs(ep.dq[k]).max() > 0.1  # the arm is moving
+    ball = scenario.initial_state()._replace(p_world=ep.ball_pos[k].copy(),
+                                             v_world=ep.ball_vel[k].copy())
+    ddq = (ep.dq[k] - ep.dq[k - 1]) / dt
+    again = plan_realtime(system, ball, ep.t[k], ep.q[k], dq_now=ep.dq[k], ddq_now=ddq,
+                          face=plan.face)
+    assert again.plan is not None, again.reason
+    assert again.plan.t_start == pytest.approx(ep.t[k])
+    assert abs(again.plan.t_c - plan.t_c) <= 0.05
 
 
 def test_panda_motion_stays_within_limits_through_replans(short_drop_panda):
@@ -126,3 +142,33 @@ def test_gentle_scenarios_are_caught_cleanly_by_the_ideal_arm(system, name):
     assert outcome == "caught", reason
     assert details["contacts"] == 1
     assert np.sum(ep.paddle_event == ContactEvent.BOUNCE) == 0
+
+
+@pytest.mark.parametrize("name", ["gentle-toss", "short-drop", "hand-off"])
+def test_gentle_scenarios_are_caught_by_the_panda_within_its_limits(panda_system, name):
+    ep = run_episode(panda_system, get_scenario(name))
+    outcome, reason, details = classify(ep)
+    assert outcome == "caught", reason
+    usage = motion_limit_usage(ep.q, ep.system.physics.dt, ep.system.profile.limits)
+    assert all(u.ratio <= 1.0 for u in usage.values()), usage
+    # motions start and end at rest
+    assert np.all(ep.dq[0] == 0.0) and np.all(ep.dq[-1] == 0.0) and np.all(ep.dq[-2] == 0.0)
+
+
+def test_gentle_throws_start_above_the_face_outside_the_disc_and_stay_in_the_workspace():
+    ux, uy, uz = PADDLE_UP_TIP_WORLD
+    z_face = uz + 0.0335 + 0.0075
+    g = np.array([0.0, 0.0, -9.81])
+    for seed in range(1000):
+        sc = get_scenario("random", seed, "gentle")
+        p0, v0 = np.array(sc.p_world), np.array(sc.v_world)
+        assert sc.q_start == PADDLE_UP_POSE
+        assert p0[2] > z_face and np.hypot(p0[0] - ux, p0[1] - uy) >= 0.15
+        # it reaches the face's height within 3 cm of the centre, inside the workspace
+        t_land = (v0[2] + np.sqrt(v0[2] ** 2 + 2 * 9.81 * (p0[2] - z_face))) / 9.81
+        land = p0 + v0 * t_land + 0.5 * g * t_land**2
+        assert np.hypot(land[0] - ux, land[1] - uy) <= 0.03 + 1e-9
+        t = np.linspace(0.0, t_land, 40)[:, None]
+        assert np.all(np.linalg.norm(p0 + v0 * t + 0.5 * g * t**2, axis=1) <= 0.8 + 1e-9)
+    assert get_scenario("random", 7, "gentle") == get_scenario("random", 7, "gentle")
+    assert get_scenario("random", 7, "gentle") != get_scenario("random", 8, "gentle")

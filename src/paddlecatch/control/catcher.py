@@ -180,8 +180,6 @@ class Catcher:
         self.needs_replan = targets is None
         self._separated_ticks = 0
         if targets is None:
-            if self._following_through(t):
-                return  # keep following through (planned within the limits); retry later
             self.stop_started_t = self.rest_since_t = self._behaviour_t = None
             self._ramp_done = False
             if self.phase != Phase.SETTLE:
@@ -195,11 +193,11 @@ class Catcher:
         self._on_face_ticks = 0
         self.phase = Phase.INTERCEPT if t < targets.t_c else Phase.DECELERATE
 
-    def _following_through(self, t: float) -> bool:
-        """A partial match's follow-through is under way (it ends at the end of its slowdown)."""
-        tg = self.targets
-        return (tg is not None and tg.match < 1.0 and not self._anchored
-                and self.phase in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD) and t < tg.t_rest)
+    def _ball_resting(self, arm: ArmKinematics, p_ball, v_ball) -> bool:
+        """The ball lies on the face (no normal speed to speak of): no replan needed."""
+        n = arm.R_world_face[0, :, 2]
+        return self._on_face(arm, p_ball) and abs(
+            (v_ball - self._dq_tip(arm)) @ n) < self.physics.stickiness
 
     def _on_face(self, arm: ArmKinematics, p_ball: np.ndarray) -> bool:
         rel = p_ball - arm.p_world_tip[0]
@@ -219,25 +217,48 @@ class Catcher:
 
     ANCHOR_TIME = 0.01  # s the ball must rest on the face before stage 2 follows it (partial match)
     SETTLE_GAIN = 10.0  # 1/s: settling is unhurried, so the joint-limit filter stays idle
-    SETTLE_TIME = 0.1  # s the ball must stay on the paddle, slower than the stickiness, to count as settled
+    SETTLE_TILT = 0.3  # s/m: face tilt per sideways ball speed while settling
+    SETTLE_LEVEL_TILT = np.deg2rad(0.2)  # rad: the face counts as level when settling
 
     def _settle(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
-        """Hold the paddle level, at the height it had, under the ball: a ball that
-        bounces on a still, level face loses a factor e of its speed at each bounce
-        until the stickiness absorbs it. Once it has stayed on the face for
-        ``SETTLE_TIME`` the arm stops (then ``classify`` judges the catch)."""
+        """Keep the face under the ball while it bounces itself out.
+
+        A ball bouncing on a still face loses a factor e of its normal speed at
+        each bounce until the stickiness absorbs it; on a frictionless face it
+        keeps its sideways speed, so the face (i) waits under the point where the
+        ball will come down next, moving with the ball's sideways velocity, and
+        (ii) tilts against that velocity, ``n ~ (-k v_x, -k v_y, 1)``, so each
+        bounce - and, once the ball rests on it, the face itself - takes some of
+        it away. All of it slowly (gain ``SETTLE_GAIN``), at the height the face
+        had. Once the ball rests on the face (slower than ``level_speed``) and the
+        face is level (within ``SETTLE_LEVEL_TILT``) for ``level_hold``, the arm
+        stops."""
+        self.needs_replan = self.needs_replan and not self._ball_resting(arm, p_ball, v_ball)
         if self._settle_z is None:
             self._settle_z = float(arm.p_world_tip[0, 2])
         rel = p_ball - arm.p_world_tip[0]
         n = arm.R_world_face[0, :, 2]
         on_face = rel @ n - self.standoff <= self.physics.contact_tolerance
-        slow = abs((v_ball - self._dq_tip(arm)) @ n) < self.physics.stickiness
-        self._settled_ticks = self._settled_ticks + 1 if (on_face and slow) else 0
-        if self._settled_ticks * self.physics.dt >= self.SETTLE_TIME and self.stop_started_t is None:
+        ctrl = self.controller
+        v_rel = v_ball - self._dq_tip(arm)
+        tilt = np.arccos(np.clip(n[2], -1.0, 1.0))
+        at_rest = (on_face and np.linalg.norm(v_rel) < ctrl.level_speed
+                   and tilt < self.SETTLE_LEVEL_TILT)
+        self._settled_ticks = self._settled_ticks + 1 if at_rest else 0
+        if self._settled_ticks * self.physics.dt >= ctrl.level_hold and self.stop_started_t is None:
+            # at rest on a level face: stop, as after any catch
             self.stop_started_t = t
             self.needs_replan = False
-        p_d = np.array([[p_ball[0], p_ball[1], self._settle_z]])
-        ref = TipReference(p_d, np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)))
+        # where the ball comes down to the face's height next (now, if it is on it)
+        z_ball = self._settle_z + self.standoff
+        g = -self.physics.g_world[2]
+        dz = p_ball[2] - z_ball
+        t_land = 0.0 if dz <= 0.0 else (v_ball[2] + np.sqrt(v_ball[2] ** 2 + 2.0 * g * dz)) / g
+        v_side = np.array([v_ball[0], v_ball[1], 0.0])
+        landing = p_ball + t_land * v_side
+        n_d = normalize((np.array([0.0, 0.0, 1.0]) - self.SETTLE_TILT * v_side)[None])
+        p_d = np.array([[landing[0], landing[1], self._settle_z]])
+        ref = TipReference(p_d, v_side[None], n_d, np.zeros((1, 3)))
         return self._track_reference(q, arm, ref, gain=self.SETTLE_GAIN) * self._stop_scale(t)
 
     def _follow_through(self, t, q, arm) -> np.ndarray:
