@@ -8,6 +8,9 @@ changing any result that is computed:
 * ``skip_wait``: when the arm starts at rest at its null-space target, nothing
   moves before a candidate's stage 1 starts (the reference is clamped to the
   start pose, every error is exactly zero), so its rollout starts there;
+* ``panda`` profile: a candidate's rollout stops at the first command past
+  ``limit_margin`` of Franka's joint speed, acceleration or jerk - it is rejected
+  whatever follows (its contact errors are set to infinity);
 * ``stage1_only``: stop at the intercept - enough for the contact checks and
   the condition number; stage 2 is then unrolled only for the candidates the
   planner is about to choose. The peak joint speed, acceleration and jerk are
@@ -29,7 +32,7 @@ from paddlecatch.planning.system import CatchSystem
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
-    hold_time, disc_radius, stage1_only, skip_wait, follow, d_joint, dq_init, ddq_init,
+    hold_time, disc_radius, stage1_only, skip_wait, follow, abort_lim, d_joint, dq_init, ddq_init,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c,
 ):
     Rp, pp, R7, p7 = kin
@@ -63,7 +66,8 @@ def _rollouts(
         v_cmd_prev = np.zeros(3)
         n_cmd_prev = np.zeros(3)
         k_contact = int(np.rint((t_c[b] - t_start) / dt))
-        k_end = k_contact if stage1_only else k_contact + int(np.rint((slowdown[b] + hold_time) / dt))
+        tail = slowdown[b] if follow else slowdown[b] + hold_time  # a follow-through ends at rest
+        k_end = k_contact if stage1_only else k_contact + int(np.rint(tail / dt))
         k_begin = max(0, int(np.floor((t0[b] - t_start) / dt)) - 1) if skip_wait else 0
         K.spline_at_into(t_c[b], t0[b], t_c[b], coeffs[b], n0[b], axis[b], angle[b],
                          p_d, v_spline_c, n_d, w_d)
@@ -90,14 +94,23 @@ def _rollouts(
             max_nrm[b] = max(max_nrm[b], en)
             nz = R_face[2, 2]
             low[b] = min(low[b], p_tip[2] - disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0)))
+            over = False
             if not (stage1_only and k == k_contact):  # stage 1's own motion only
                 for j in range(7):
-                    max_dq[b, j] = max(max_dq[b, j], abs(dq[j]))
                     acc_j = (dq[j] - dq_prev[j]) / dt
+                    jrk_j = (acc_j - acc_prev[j]) / dt
+                    max_dq[b, j] = max(max_dq[b, j], abs(dq[j]))
                     max_acc[b, j] = max(max_acc[b, j], abs(acc_j))
-                    max_jrk[b, j] = max(max_jrk[b, j], abs((acc_j - acc_prev[j]) / dt))
+                    max_jrk[b, j] = max(max_jrk[b, j], abs(jrk_j))
                     dq_prev[j] = dq[j]
                     acc_prev[j] = acc_j
+                    over = over or (abs(dq[j]) > abort_lim[0, j] or abs(acc_j) > abort_lim[1, j]
+                                    or abs(jrk_j) > abort_lim[2, j])
+            if over:  # past the limits: this candidate is out, stop unrolling it
+                c_pos[b] = np.inf
+                c_vel[b] = np.inf
+                c_nrm[b] = np.inf
+                break
             if k == k_contact:
                 c_vel[b] = np.sqrt(sum([((p_tip[r] - p_prev[r]) / dt - v_spline_c[r]) ** 2
                                         for r in range(3)]))
@@ -116,6 +129,16 @@ def _rollouts(
             n_cmd_prev[:] = n_d
             p_prev[:] = p_tip
     return max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc, max_jrk
+
+
+def _abort_limits(system: CatchSystem) -> np.ndarray:
+    """(3, 7) joint speed, acceleration and jerk past which a rollout stops: the
+    ``panda`` profile's acceptance bound (its result is then a rejection anyway,
+    :func:`paddlecatch.planning.intercept.within_limits`); infinite for ``ideal``."""
+    if not system.profile.enforce_limits:
+        return np.full((3, 7), np.inf)
+    lim, margin = system.profile.limits, system.planner.limit_margin
+    return margin * np.stack([lim.dq_max, lim.ddq_max, lim.dddq_max])
 
 
 def fast_rollout(
@@ -153,7 +176,7 @@ def fast_rollout(
         system.physics.dt, float(t0), system.physics.g_world, system.standoff,
         (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp, ctrl.max_normal_rate),
         system.planner.hold_time, system.robot.paddle.radius, stage1_only, skip_wait,
-        follow_through,
+        follow_through, _abort_limits(system),
         np.asarray(gains.joint_scale, dtype=float), dq0, ddq0,
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,

@@ -42,7 +42,9 @@ import numpy as np
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.state import BallState
 from paddlecatch.control.references import BallStopReference, InterceptSpline
+from paddlecatch.control.solve import SolverGains
 from paddlecatch.planning.candidates import make_candidates, references
+from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import PlanResult, _reason, accept, make_plan
 from paddlecatch.planning.system import CatchSystem
@@ -62,12 +64,13 @@ def _subset(spline: InterceptSpline, ball_ref: BallStopReference, rows: np.ndarr
 class _Search:
     """Rollouts of one planning problem (the arm's state, the candidates, one match level)."""
 
-    def __init__(self, system, q0, t0, cands, spline, ball_ref, dq0, ddq0, follow_through=False):
+    def __init__(self, system, q0, t0, cands, spline, ball_ref, dq0, ddq0, follow_through=False,
+                 match=1.0):
         """``follow_through``: a partial match - evaluate stage 1 together with the
         paddle's follow-through (stage 2 of the scaled reference, which the
         catcher follows until the ball settles or a replan takes over), without
         the stage-2 check that the ball stays on the paddle."""
-        self.follow_through = follow_through
+        self.follow_through, self.match = follow_through, match
         self.system, self.q0, self.t0, self.cands = system, q0, t0, cands
         self.spline, self.ball_ref, self.dq0, self.ddq0 = spline, ball_ref, dq0, ddq0
         self.kappa = np.full(len(cands), np.nan)  # nan: not evaluated yet
@@ -75,12 +78,11 @@ class _Search:
 
     def rollout(self, rows, stage1_only):
         sp, br = _subset(self.spline, self.ball_ref, rows)
-        whole = self.follow_through or not stage1_only
         result = fast_rollout(self.system, self.q0, self.t0, self.cands.face[rows], sp, br,
-                              stage1_only=not whole, dq0=self.dq0, ddq0=self.ddq0,
+                              stage1_only=stage1_only, dq0=self.dq0, ddq0=self.ddq0,
                               follow_through=self.follow_through)
         ok = np.ones(len(rows), dtype=bool)
-        checks = accept(self.system, result, stage1_only=not whole)
+        checks = accept(self.system, result, stage1_only=stage1_only)
         if self.follow_through:
             checks.pop("keeps_ball_on_paddle", None)
         for mask in checks.values():
@@ -111,11 +113,15 @@ class _Search:
             offsets = np.arange(-radius, radius + 1, stride)
             self.evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
 
-    def lazy_stage2(self, skip: int = 0):
-        """Whole rollouts in order of condition number until one passes every check."""
+    def lazy_stage2(self, skip: int = 0, score: np.ndarray | None = None):
+        """Whole rollouts in order of (``score``, then) condition number until one
+        passes every check."""
         kappa = self.kappa
         order = np.flatnonzero(np.isfinite(kappa))
-        order = order[np.argsort(kappa[order], kind="stable")][skip:]
+        if score is None:
+            order = order[np.argsort(kappa[order], kind="stable")][skip:]
+        else:
+            order = order[np.lexsort((kappa[order], score[order]))][skip:]
         tried = 0
         for start in range(0, len(order), LAZY_BATCH):
             rows = order[start:start + LAZY_BATCH]
@@ -125,7 +131,7 @@ class _Search:
                 i = int(np.flatnonzero(ok)[0])
                 best = int(rows[i])
                 return make_plan(self.cands, self.spline, self.ball_ref, best, float(kappa[best]),
-                                 result.q_contact[i]), tried
+                                 result.q_contact[i], match=self.match), tried
         return None, tried
 
 
@@ -225,15 +231,12 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
         spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
                                       match=match, v0_tip=v0_tip, a0_tip=a0_tip)
         search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0,
-                         follow_through=True)
-        search.coarse_to_fine(strides, keep, speed)
+                         follow_through=True, match=match)
+        search.coarse_to_fine(strides, keep, speed)  # stage 1 alone
         counts[f"partial_{match:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
-        finite = np.flatnonzero(np.isfinite(search.kappa))
-        if not len(finite):
-            return None
-        best = int(finite[np.lexsort((search.kappa[finite], speed[finite]))[0]])
-        return make_plan(cands, spline, ball_ref, best, float(search.kappa[best]),
-                         search.q_contact[best], match=match)
+        # then stage 1 with the follow-through, least relative speed first
+        plan, _ = search.lazy_stage2(score=speed)
+        return plan
 
     lo, hi = 0, len(MATCH_LEVELS) - 1  # MATCH_LEVELS is best first: find the first that fits
     last = search_level(hi)
@@ -251,10 +254,21 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
     return found[hi]
 
 
+def ideal_counterpart(system: CatchSystem) -> CatchSystem:
+    """The same system with the ``ideal`` profile and its defaults (plain least-norm
+    solver, timed approach): what the arm could do without Franka's limits."""
+    ctrl = system.controller
+    gains = dataclasses.replace(ctrl.gains, joint_scale=SolverGains().joint_scale)
+    planner = dataclasses.replace(system.planner,
+                                  approach_time_factor=PlannerConfig().approach_time_factor)
+    return dataclasses.replace(system, profile=get_profile("ideal"), planner=planner,
+                               controller=dataclasses.replace(ctrl, gains=gains))
+
+
 def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.ndarray) -> str:
     """Why a limited arm cannot catch a ball the ideal arm can: the limit it would
     break, in words ("" when the ideal arm cannot catch it either)."""
-    ideal = dataclasses.replace(system, profile=get_profile("ideal"))
+    ideal = ideal_counterpart(system)
     result = plan_realtime(ideal, ball, t_now, q0)
     plan = result.plan
     if plan is None:
