@@ -152,7 +152,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     physics, dt = system.physics, system.physics.dt
     ball = scenario.initial_state()
     plan = plan_realtime(system, ball, 0.0)
-    max_replans = system.planner.max_replans
+    max_replans = system.planner.max_replans if system.profile.recover_bounces else 0
     catcher = Catcher(
         system.controller, physics, system.q_start, system.length_scale, system.standoff,
         system.planner.workspace_radius, _targets(plan),

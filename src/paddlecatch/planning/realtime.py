@@ -42,6 +42,7 @@ import numpy as np
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.state import BallState
 from paddlecatch.control.references import BallStopReference, InterceptSpline
+from paddlecatch.control.splines import polynomial_eval
 from paddlecatch.control.solve import SolverGains
 from paddlecatch.planning.candidates import make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
@@ -75,6 +76,8 @@ class _Search:
         self.spline, self.ball_ref, self.dq0, self.ddq0 = spline, ball_ref, dq0, ddq0
         self.kappa = np.full(len(cands), np.nan)  # nan: not evaluated yet
         self.q_contact = np.tile(q0, (len(cands), 1))
+        if system.profile.enforce_limits:  # candidates no motion within the limits can reach
+            self.kappa[~prescreen(system, q0, spline, dq0)] = np.inf
 
     def rollout(self, rows, stage1_only):
         sp, br = _subset(self.spline, self.ball_ref, rows)
@@ -135,6 +138,39 @@ class _Search:
         return None, tried
 
 
+PRESCREEN_SLACK = 1.25  # a candidate is unrolled unless its estimate is this far past the limits (measured: true peak >= 0.8 x estimate)
+PRESCREEN_SAMPLES = 12  # samples of the stage-1 reference in the pruning test
+
+
+def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline,
+              dq0: np.ndarray | None = None) -> np.ndarray:
+    """(B,) candidates worth unrolling under the limits (a cheap pruning test).
+
+    The stage-1 reference's tip velocity and acceleration, sampled at
+    ``PRESCREEN_SAMPLES`` times, are mapped to joint space with the solver's
+    weighted pseudo-inverse at the start configuration, ``P = D (J_v D)^+`` (D the
+    joint scale) - the turn of the normal left out, so this underestimates. A
+    candidate is pruned when the estimated peak joint speed or acceleration
+    exceeds ``PRESCREEN_SLACK`` times the acceptance bound (``limit_margin`` of
+    Franka's limits); the slack covers the Jacobian's change on the way. The
+    real-time planner's agreement with the exhaustive search
+    (``tests/test_realtime.py``) covers this pruning too.
+    """
+    lim, margin = system.profile.limits, system.planner.limit_margin
+    _, _, J = system.kinematics.forward(np.asarray(q0, float)[None])
+    d = np.asarray(system.controller.gains.joint_scale, dtype=float)
+    P = d[:, None] * np.linalg.pinv(J[0, :3] * d)  # (7, 3)
+    duration = spline.t_c - spline.t0
+    v_ratio = np.zeros(len(duration))
+    a_ratio = np.zeros(len(duration))
+    for u in np.linspace(0.0, 1.0, PRESCREEN_SAMPLES):
+        _, v, a = polynomial_eval(spline.coeffs, np.full(len(duration), u), duration)
+        v_ratio = np.maximum(v_ratio, np.max(np.abs(v @ P.T) / lim.dq_max, axis=1))
+        a_ratio = np.maximum(a_ratio, np.max(np.abs(a @ P.T) / lim.ddq_max, axis=1))
+    bound = PRESCREEN_SLACK * margin
+    return (v_ratio <= bound) & (a_ratio <= bound)
+
+
 def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
     """Tip velocity [m/s] and acceleration [m/s^2] (3,) of the arm moving at (q, dq, ddq):
     v = J dq, a = J ddq + (dJ/dt) dq, the last term by a forward difference of J along dq."""
@@ -184,6 +220,7 @@ def plan_realtime(
                                       v0_tip=v0_tip, a0_tip=a0_tip)
         search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0)
         search.coarse_to_fine(strides, keep, np.zeros(n))
+        counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
         plan, tried = search.lazy_stage2()
         if plan is None and np.isnan(search.kappa).any():  # never call unreachable on a shortcut
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))

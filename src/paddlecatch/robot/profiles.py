@@ -23,12 +23,17 @@ class RobotProfile:
         enforce_limits: whether planning and control keep within ``limits``.
         limits: the limits every run is compared against (Franka's table).
         description: one line for ``--help`` and the summary.
+        recover_bounces: after an unplanned separation, replan from the ball's
+            state and, while nothing is reachable, let the ball settle on the
+            face (``panda``). The ``ideal`` arm matches the ball's velocity, so
+            it keeps to the report's method: no replans.
     """
 
     name: str
     enforce_limits: bool
     limits: JointLimits
     description: str
+    recover_bounces: bool = False
 
 
 PROFILES: dict[str, RobotProfile] = {
@@ -39,6 +44,7 @@ PROFILES: dict[str, RobotProfile] = {
     "panda": RobotProfile(
         "panda", True, FRANKA_PANDA_LIMITS,
         "a real Panda: Franka's position, velocity, acceleration and jerk limits enforced",
+        recover_bounces=True,
     ),
 }
 
