@@ -1,6 +1,6 @@
 """Speed benchmark: stage-0 planning, the controller tick and whole episodes.
 
-    python benchmarks/run.py [--repeats N] [--random N] [--quick] [--json]
+    python benchmarks/run.py [--robot ideal|panda|both] [--repeats N] [--random N] [--quick] [--json]
 
 Everything is measured in the same run on this machine:
 
@@ -13,6 +13,11 @@ Everything is measured in the same run on this machine:
    per-candidate Python loop (skipped with ``--quick``: it takes minutes);
 3. one controller tick (stage 1 or 2) and a whole episode (plan + 1.5 s
    simulated) as a real-time factor.
+
+Both robot profiles by default. For ``panda`` the exhaustive search is the same
+full-velocity-match search under the limits; the real-time planner's partial
+matches (which the exhaustive search does not make) count as agreeing when the
+exhaustive search finds no full match either.
 
 Timing lives here, never in the tests.
 """
@@ -30,18 +35,24 @@ import numpy as np
 from paddlecatch.ball.scenarios import NAMED_SCENARIOS, get_scenario
 from paddlecatch.configure import build_system
 from paddlecatch.control import catcher as catcher_module
-from paddlecatch.episode import run_episode
+from paddlecatch.episode import run_episode, with_start_pose
 from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import plan_intercept
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.rollout import rollout, rollout_each
 
 
+REPORT_DEMOS = ("drop-down", "side", "other-side")  # the numpy loop takes ~1 min each
+
+
 def agrees(exhaustive, fast) -> bool:
-    if exhaustive.plan is None or fast.plan is None:
-        return exhaustive.plan is None and fast.plan is None
-    return (abs(exhaustive.plan.t_c - fast.plan.t_c) <= 0.002 + 1e-9
-            or fast.plan.condition_number <= 1.02 * exhaustive.plan.condition_number)
+    """Same full-match choice: both none, or the same candidate time within 2 ms,
+    or a condition number within 2 % (a partial match counts as no full match)."""
+    full = fast.plan if fast.plan is None or fast.plan.match == 1.0 else None
+    if exhaustive.plan is None or full is None:
+        return exhaustive.plan is None and full is None
+    return (abs(exhaustive.plan.t_c - full.t_c) <= 0.002 + 1e-9
+            or full.condition_number <= 1.02 * exhaustive.plan.condition_number)
 
 
 def timed(fn, *args, **kwargs):
@@ -54,21 +65,26 @@ def stats(values) -> dict:
     return {"median": float(np.median(values)), "p95": float(np.percentile(values, 95))}
 
 
-def planning_rows(system, repeats: int, n_random: int) -> list[dict]:
+def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
     rows = []
     for name, sc in NAMED_SCENARIOS.items():
+        system = with_start_pose(base, sc)
         ball = sc.initial_state()
         fast = [timed(plan_realtime, system, ball) for _ in range(repeats)]
         full = [timed(plan_intercept, system, ball, rollout_fn=fast_rollout) for _ in range(repeats)]
         rows.append(_row(name, [f[0] for f in fast], [f[0] for f in full],
                          [agrees(full[0][1], fast[0][1])]))
-    balls = [get_scenario("random", seed).initial_state() for seed in range(n_random)]
-    fast = [timed(plan_realtime, system, ball) for ball in balls]  # each planner in its own loop
-    full = [timed(plan_intercept, system, ball, rollout_fn=fast_rollout) for ball in balls]
-    fast_ms, full_ms = [f[0] for f in fast], [f[0] for f in full]
-    agree = [agrees(e[1], f[1]) for e, f in zip(full, fast)]
-    if n_random:
-        rows.append(_row(f"random x{n_random}", fast_ms, full_ms, agree))
+    for throws in ("human", "gentle"):
+        scs = [get_scenario("random", seed, throws) for seed in range(n_random)]
+        systems = [with_start_pose(base, sc) for sc in scs]
+        # each planner in its own loop
+        fast = [timed(plan_realtime, sy, sc.initial_state()) for sy, sc in zip(systems, scs)]
+        full = [timed(plan_intercept, sy, sc.initial_state(), rollout_fn=fast_rollout)
+                for sy, sc in zip(systems, scs)]
+        fast_ms, full_ms = [f[0] for f in fast], [f[0] for f in full]
+        agree = [agrees(e[1], f[1]) for e, f in zip(full, fast)]
+        if n_random:
+            rows.append(_row(f"{throws} x{n_random}", fast_ms, full_ms, agree))
     return rows
 
 
@@ -80,8 +96,8 @@ def _row(name, fast_ms, full_ms, agree) -> dict:
 
 def numpy_rows(system) -> list[dict]:
     rows = []
-    for name, sc in NAMED_SCENARIOS.items():
-        ball = sc.initial_state()
+    for name in REPORT_DEMOS:
+        ball = NAMED_SCENARIOS[name].initial_state()
         t_batched, batched = timed(plan_intercept, system, ball, rollout_fn=rollout)
         t_loop, loop = timed(plan_intercept, system, ball, rollout_fn=rollout_each)
         rows.append({"scenario": name, "candidates": batched.counts.get("candidates", 0),
@@ -90,8 +106,8 @@ def numpy_rows(system) -> list[dict]:
     return rows
 
 
-def controller_tick_us(system) -> dict:
-    """Median and p95 time of one Catcher.tick in stages 1-2 of the side throw [us]."""
+def controller_tick_us(system, scenario: str = "side") -> dict:
+    """Median and p95 time of one Catcher.tick in stages 1-2 of ``scenario`` [us]."""
     samples = []
     original = catcher_module.Catcher.tick
 
@@ -104,7 +120,7 @@ def controller_tick_us(system) -> dict:
 
     catcher_module.Catcher.tick = tick
     try:
-        run_episode(system, NAMED_SCENARIOS["side"])
+        run_episode(system, NAMED_SCENARIOS[scenario])
     finally:
         catcher_module.Catcher.tick = original
     return stats(samples)
@@ -119,36 +135,47 @@ def episode_rtf(system, repeats: int) -> dict:
     return out
 
 
+def profile_report(robot: str, args) -> dict:
+    system = build_system(robot)
+    plan_realtime(system, NAMED_SCENARIOS["side"].initial_state())  # compile / load kernels
+    run_episode(system, NAMED_SCENARIOS["side"], max_duration=0.1)
+    return {
+        "robot": robot,
+        "planning": planning_rows(system, args.repeats, args.random),
+        "controller_tick_us": controller_tick_us(system, "side" if robot == "ideal" else "short-drop"),
+        "episode_realtime_factor": episode_rtf(system, 5),
+        "numpy_reference": [] if args.quick or robot != "ideal" else numpy_rows(system),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", choices=("ideal", "panda", "both"), default="both",
+                        help="robot profile(s) to measure (default both)")
     parser.add_argument("--repeats", type=int, default=20, help="repeats per named scenario")
-    parser.add_argument("--random", type=int, default=200, help="random throws to plan")
+    parser.add_argument("--random", type=int, default=200,
+                        help="random throws to plan, per throw distribution")
     parser.add_argument("--quick", action="store_true", help="skip the numpy per-candidate loop")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead")
     args = parser.parse_args()
-    system = build_system()
-    plan_realtime(system, NAMED_SCENARIOS["side"].initial_state())  # compile / load kernels
-    run_episode(system, NAMED_SCENARIOS["side"], max_duration=0.1)
+    robots = ("ideal", "panda") if args.robot == "both" else (args.robot,)
     report = {
         "machine": {"machine": platform.machine(), "cpus": os.cpu_count(),
                     "python": platform.python_version(), "processor": platform.processor()},
-        "robot": system.profile.name,
-        "planning": planning_rows(system, args.repeats, args.random),
-        "controller_tick_us": controller_tick_us(system),
-        "episode_realtime_factor": episode_rtf(system, 5),
-        "numpy_reference": [] if args.quick else numpy_rows(system),
+        "profiles": [profile_report(robot, args) for robot in robots],
     }
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        print_table(report, args)
+        m = report["machine"]
+        print(f"paddlecatch benchmark - {m['cpus']} CPUs {m['machine']}, Python {m['python']}")
+        for r in report["profiles"]:
+            print_table(r, args)
 
 
 def print_table(r: dict, args) -> None:
-    m = r["machine"]
-    print(f"paddlecatch benchmark - {m['cpus']} CPUs {m['machine']}, Python {m['python']}, "
-          f"robot {r['robot']}")
-    print("\nstage 0 (ms): real-time planner vs exhaustive search (compiled), same run")
+    print(f"\n== robot {r['robot']}")
+    print("stage 0 (ms): real-time planner vs exhaustive search (compiled), same run")
     print(f"{'scenario':<13}{'rt median':>10}{'rt p95':>9}{'exh median':>12}{'exh p95':>9}"
           f"{'exh/rt':>8}{'agree':>8}")
     for row in r["planning"]:

@@ -138,7 +138,7 @@ class _Search:
         return None, tried
 
 
-PRESCREEN_SLACK = 1.25  # a candidate is unrolled unless its estimate is this far past the limits (measured: true peak >= 0.8 x estimate)
+PRESCREEN_SLACK = 1.4  # a candidate is unrolled unless its estimate is this far past the limits (seen: true peak >= 0.8 x estimate)
 PRESCREEN_SAMPLES = 12  # samples of the stage-1 reference in the pruning test
 
 
@@ -289,6 +289,37 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
             found[mid] = plan
             hi = mid
     return found[hi]
+
+
+def exhaustive_partial_match(system: CatchSystem, ball: BallState, t_now: float = 0.0,
+                             q_now: np.ndarray | None = None):
+    """The reference for :func:`_partial_match`: every candidate at every level of
+    :data:`MATCH_LEVELS` unrolled whole (stage 1 and follow-through), no pruning;
+    the best level with a candidate that passes, then the least relative speed,
+    then the lowest condition number. The arm starts at rest. (Seconds, not
+    milliseconds: for tests.)"""
+    q0 = system.q_start if q_now is None else np.asarray(q_now, float)
+    path = predict_flight_fast(ball, system.planner.horizon, system.physics)
+    tip0 = system.robot.tip_pose(q0)
+    cands = make_candidates(system, path, t_now, t_now, n0=tip0.n_world).candidates
+    if not len(cands):
+        return None
+    speed = np.linalg.norm(cands.v_ball, axis=1)
+    for match in MATCH_LEVELS:
+        spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
+                                      match=match)
+        result = fast_rollout(system, q0, t_now, cands.face, spline, ball_ref, follow_through=True)
+        checks = accept(system, result)
+        checks.pop("keeps_ball_on_paddle")
+        ok = np.logical_and.reduce(list(checks.values()))
+        if ok.any():
+            rows = np.flatnonzero(ok)
+            kappa = condition_numbers(result.J_task_contact[rows], system.length_scale)
+            i = int(np.lexsort((kappa, speed[rows]))[0])
+            best = int(rows[i])
+            return make_plan(cands, spline, ball_ref, best, float(kappa[i]),
+                             result.q_contact[best], match=match)
+    return None
 
 
 def ideal_counterpart(system: CatchSystem) -> CatchSystem:
