@@ -43,8 +43,6 @@ def test_best_partial_match_agrees_with_the_exhaustive_partial_search(panda_syst
             get_scenario("random", s, "gentle") for s in range(12)]:
         sy, ball = with_start_pose(panda_system, sc), sc.initial_state()
         ex = exhaustive_partial_match(sy, ball)
-        if ex is not None and ex.mismatch > sy.planner.max_partial_mismatch:
-            ex = None  # the planner does not offer what cannot be caught again
         rt = plan_realtime(sy, ball).plan
         if ex is None or rt is None or rt.match == 1.0:
             hits.append(ex is None and (rt is None or rt.match == 1.0))

@@ -33,8 +33,7 @@ from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
 
 NO_PLAN_DURATION = 2.5
-REPLAN_RETRY = 0.01  # s between replan attempts while none succeeds
-MAX_REPLAN_TRIES = 40  # replan attempts per episode, successful or not
+MAX_REPLAN_TRIES = 20  # replan attempts per episode, successful or not (one per separation)
 _FK_WORK = K.new_work()
 
 
@@ -174,19 +173,17 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
             ball_spin=ball.w_world, phase=int(catcher.phase), contact_offset=np.nan,
             paddle_gap=np.inf)
     k = 0
-    last_try = -np.inf
     while k < steps:
         t = k * dt
-        if catcher.needs_replan and t - last_try >= REPLAN_RETRY - 1e-9:
+        if catcher.needs_replan:
             n_ok = sum(r.plan is not None for _, r in replans)
             if n_ok < max_replans and len(replans) < MAX_REPLAN_TRIES:
-                # plan from the ball's state now and the arm's motion; until a plan is
-                # found the arm brakes and the replan is tried again REPLAN_RETRY later
+                # plan from the ball's state now and the arm's motion (if nothing is
+                # reachable, the paddle settles until the next separation)
                 dq_now, ddq_now = catcher.arm_state
                 new = plan_realtime(system, ball, t, q, dq_now=dq_now, ddq_now=ddq_now,
                                     face=catcher.face)
                 replans.append((t, new))
-                last_try = t
                 catcher.retarget(t, _targets(new))
                 if max_duration is None:  # t_c is absolute: the duration is an end time
                     t_end = _duration(system, new) if new.plan else t + 1.0

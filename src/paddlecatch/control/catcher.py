@@ -93,6 +93,7 @@ class Catcher:
     _settle_z: float | None = None
     _anchored: bool = False
     _on_face_ticks: int = 0
+    _touched: bool = False
     _settled_ticks: int = 0
     _ddq_last: np.ndarray = field(default_factory=lambda: np.zeros(7))
 
@@ -156,9 +157,10 @@ class Catcher:
 
     def _watch_separation(self, t: float, arm: ArmKinematics, p_ball: np.ndarray) -> None:
         """After the planned contact, ask for a replan (``needs_replan``) when the
-        ball has been off the paddle - bounced, or rolled over the rim - for
-        ``SEPARATION_TICKS`` ticks."""
-        if self.targets is None or self.phase not in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD):
+        ball, having touched the face, has been off it - bounced, or rolled over
+        the rim - for ``SEPARATION_TICKS`` ticks: once per separation."""
+        if self.targets is None or self.phase not in (
+                Phase.DECELERATE, Phase.LEVEL_AND_HOLD, Phase.SETTLE):
             self._separated_ticks = 0
             return
         if self.stop_started_t is not None or self._behaviour_t is not None:
@@ -168,16 +170,19 @@ class Catcher:
         gap = rel @ n - self.standoff
         lateral = np.linalg.norm(rel - (rel @ n) * n)
         off = gap > self.SEPARATION_GAP or lateral > self.paddle_radius
+        if gap <= self.physics.contact_tolerance and not off:
+            self._touched = True
         self._separated_ticks = self._separated_ticks + 1 if off else 0
-        if self._separated_ticks >= self.SEPARATION_TICKS:
+        if self._separated_ticks >= self.SEPARATION_TICKS and self._touched:
             self.needs_replan = True
+            self._touched = False
 
     def retarget(self, t: float, targets: CatchTargets | None) -> None:
         """Follow a new plan from tick ``t`` on (a replan after a bounce). With
-        ``None`` (nothing reachable yet) the paddle settles: it turns level and
-        waits under the ball (``SETTLE``), and the replan stays requested
-        (``needs_replan``), to be tried again."""
-        self.needs_replan = targets is None
+        ``None`` (nothing reachable within the limits) the paddle settles: it
+        turns level and waits under the ball (``SETTLE``); the next separation
+        asks for a replan again."""
+        self.needs_replan = False
         self._separated_ticks = 0
         if targets is None:
             self.stop_started_t = self.rest_since_t = self._behaviour_t = None
@@ -192,12 +197,6 @@ class Catcher:
         self._anchored = False
         self._on_face_ticks = 0
         self.phase = Phase.INTERCEPT if t < targets.t_c else Phase.DECELERATE
-
-    def _ball_resting(self, arm: ArmKinematics, p_ball, v_ball) -> bool:
-        """The ball lies on the face (no normal speed to speak of): no replan needed."""
-        n = arm.R_world_face[0, :, 2]
-        return self._on_face(arm, p_ball) and abs(
-            (v_ball - self._dq_tip(arm)) @ n) < self.physics.stickiness
 
     def _on_face(self, arm: ArmKinematics, p_ball: np.ndarray) -> bool:
         rel = p_ball - arm.p_world_tip[0]
@@ -233,7 +232,6 @@ class Catcher:
         had. Once the ball rests on the face (slower than ``level_speed``) and the
         face is level (within ``SETTLE_LEVEL_TILT``) for ``level_hold``, the arm
         stops."""
-        self.needs_replan = self.needs_replan and not self._ball_resting(arm, p_ball, v_ball)
         if self._settle_z is None:
             self._settle_z = float(arm.p_world_tip[0, 2])
         rel = p_ball - arm.p_world_tip[0]

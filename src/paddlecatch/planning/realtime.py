@@ -66,7 +66,7 @@ class _Search:
     """Rollouts of one planning problem (the arm's state, the candidates, one match level)."""
 
     def __init__(self, system, q0, t0, cands, spline, ball_ref, dq0, ddq0, follow_through=False,
-                 match=1.0):
+                 match=1.0, P=None):
         """``follow_through``: a partial match - evaluate stage 1 together with the
         paddle's follow-through (stage 2 of the scaled reference, which the
         catcher follows until the ball settles or a replan takes over), without
@@ -77,7 +77,7 @@ class _Search:
         self.kappa = np.full(len(cands), np.nan)  # nan: not evaluated yet
         self.q_contact = np.tile(q0, (len(cands), 1))
         if system.profile.enforce_limits:  # candidates no motion within the limits can reach
-            self.kappa[~prescreen(system, q0, spline, dq0)] = np.inf
+            self.kappa[~prescreen(system, q0, spline, dq0, P)] = np.inf
 
     def rollout(self, rows, stage1_only):
         sp, br = _subset(self.spline, self.ball_ref, rows)
@@ -142,31 +142,42 @@ PRESCREEN_SLACK = 1.4  # a candidate is unrolled unless its estimate is this far
 PRESCREEN_SAMPLES = 12  # samples of the stage-1 reference in the pruning test
 
 
+def prescreen_map(system: CatchSystem, q0: np.ndarray) -> np.ndarray:
+    """(7, 3) ``P = D (J_v D)^+`` at ``q0``: tip velocity to the solver's joint velocity."""
+    _, _, J = system.kinematics.forward(np.asarray(q0, float)[None])
+    d = np.asarray(system.controller.gains.joint_scale, dtype=float)
+    return d[:, None] * np.linalg.pinv(J[0, :3] * d)
+
+
 def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline,
-              dq0: np.ndarray | None = None) -> np.ndarray:
+              dq0: np.ndarray | None = None, P: np.ndarray | None = None) -> np.ndarray:
     """(B,) candidates worth unrolling under the limits (a cheap pruning test).
 
     The stage-1 reference's tip velocity and acceleration, sampled at
     ``PRESCREEN_SAMPLES`` times, are mapped to joint space with the solver's
-    weighted pseudo-inverse at the start configuration, ``P = D (J_v D)^+`` (D the
-    joint scale) - the turn of the normal left out, so this underestimates. A
-    candidate is pruned when the estimated peak joint speed or acceleration
-    exceeds ``PRESCREEN_SLACK`` times the acceptance bound (``limit_margin`` of
-    Franka's limits); the slack covers the Jacobian's change on the way. The
-    real-time planner's agreement with the exhaustive search
-    (``tests/test_realtime.py``) covers this pruning too.
+    weighted pseudo-inverse at the start configuration (:func:`prescreen_map`) -
+    the turn of the normal left out, so this underestimates. A candidate is
+    pruned when the estimated peak joint speed or acceleration exceeds
+    ``PRESCREEN_SLACK`` times the acceptance bound (``limit_margin`` of Franka's
+    limits); the slack covers the Jacobian's change on the way
+    (``tests/test_realtime.py`` checks that no candidate within the limits is
+    pruned, and the planner's agreement with the exhaustive search).
     """
     lim, margin = system.profile.limits, system.planner.limit_margin
-    _, _, J = system.kinematics.forward(np.asarray(q0, float)[None])
-    d = np.asarray(system.controller.gains.joint_scale, dtype=float)
-    P = d[:, None] * np.linalg.pinv(J[0, :3] * d)  # (7, 3)
-    duration = spline.t_c - spline.t0
-    v_ratio = np.zeros(len(duration))
-    a_ratio = np.zeros(len(duration))
-    for u in np.linspace(0.0, 1.0, PRESCREEN_SAMPLES):
-        _, v, a = polynomial_eval(spline.coeffs, np.full(len(duration), u), duration)
-        v_ratio = np.maximum(v_ratio, np.max(np.abs(v @ P.T) / lim.dq_max, axis=1))
-        a_ratio = np.maximum(a_ratio, np.max(np.abs(a @ P.T) / lim.ddq_max, axis=1))
+    P = prescreen_map(system, q0) if P is None else P
+    c = spline.coeffs  # (B, 8, 3) in s = (t - t0) / T
+    T = (spline.t_c - spline.t0)[:, None, None]
+    s = np.linspace(0.0, 1.0, PRESCREEN_SAMPLES)[None, :, None]
+    K = c.shape[1]
+    v = np.zeros((len(c), PRESCREEN_SAMPLES, 3))
+    a = np.zeros_like(v)
+    for k in range(K - 1, 0, -1):  # Horner for the first and second derivatives
+        v = v * s + k * c[:, None, k]
+        if k >= 2:
+            a = a * s + k * (k - 1) * c[:, None, k]
+    v, a = v / T, a / T**2
+    v_ratio = np.max(np.abs(v @ P.T) / lim.dq_max, axis=(1, 2))
+    a_ratio = np.max(np.abs(a @ P.T) / lim.ddq_max, axis=(1, 2))
     bound = PRESCREEN_SLACK * margin
     return (v_ratio <= bound) & (a_ratio <= bound)
 
@@ -181,16 +192,23 @@ def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarr
     return Jv @ dq, Jv @ ddq + (Jv_next - Jv) @ dq / h
 
 
+def default_strides(n: int) -> tuple[int, ...]:
+    """Search levels for ``n`` candidates: every 6th then every one for up to 160
+    candidates (a throw that crosses the workspace in a fraction of a second);
+    every 12th, 3rd, then every one for a slow ball that stays in it longer."""
+    return (6, 1) if n <= 160 else (12, 3, 1)
+
+
 def plan_realtime(
     system: CatchSystem, ball: BallState, t_now: float = 0.0, q_now: np.ndarray | None = None,
-    strides: tuple[int, ...] = (6, 1), keep: tuple[int, ...] = (3,),
+    strides: tuple[int, ...] | None = None, keep: tuple[int, ...] = (3,),
     dq_now: np.ndarray | None = None, ddq_now: np.ndarray | None = None, face: int | None = None,
 ) -> PlanResult:
     """Plan an intercept for ``ball`` at ``t_now`` [s] with the arm at ``q_now``.
 
     Args:
         strides: candidate spacing of each search level (the first is the
-            coarse pass, the last must be 1).
+            coarse pass, the last must be 1); default :func:`default_strides`.
         keep: how many of the best candidates of each level seed the next,
             whose window spans +- (previous stride - current stride).
         dq_now, ddq_now: (7,) joint velocity [rad/s] and acceleration
@@ -206,6 +224,7 @@ def plan_realtime(
                            min_lead_time=REPLAN_MIN_LEAD if moving else None)
     cands = cset.candidates
     n = len(cands)
+    strides = default_strides(n) if strides is None else strides
     counts = {"on_path": cset.n_on_path, "in_workspace": cset.n_in_workspace,
               "stop_path_rejected": cset.n_stop_path_rejected, "candidates": n}
     plan = None
@@ -229,22 +248,16 @@ def plan_realtime(
         counts["stage1_rollouts"] = int(np.sum(~np.isnan(search.kappa)))
         counts["stage1_passed"] = int(np.sum(np.isfinite(search.kappa)))
         counts["whole_rollouts"] = tried
-        partial = None
         if plan is None and system.profile.enforce_limits:
-            partial = _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0,
-                                     strides, keep, counts)
-            if partial is not None and partial.mismatch <= system.planner.max_partial_mismatch:
-                plan = partial
+            plan = _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0,
+                                  strides, keep, counts)
     reason, infeasible = _why(plan, counts), False
     if plan is None and n and system.profile.enforce_limits and not moving:
         binding = binding_limit(system, ball, t_now, q0)
         if binding:
-            if partial is not None:
-                binding += (f"; within the limits the best partial match leaves "
-                            f"{partial.mismatch:.2f} m/s at contact (at most "
-                            f"{system.planner.max_partial_mismatch} m/s can be caught again)")
-            else:
-                binding += "; within the limits the paddle cannot even reach the ball's path in time"
+            binding += (f"; within the limits no intercept leaves less than "
+                        f"{system.planner.max_partial_mismatch} m/s of relative speed at contact "
+                        f"(what a bounce can leave for a second catch)")
             reason, infeasible = binding, True
     return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
 
@@ -253,34 +266,48 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
                    counts):
     """The best partial match within the limits (see the module docstring), or None.
 
-    Plans whatever relative speed the match leaves; the caller compares it
-    with ``planner.max_partial_mismatch``.
+    Only candidates that leave at most ``planner.max_partial_mismatch`` of
+    relative speed are considered.
 
     Whether some candidate fits the limits is (nearly) monotonic in the match
     fraction, so the largest fitting level of :data:`MATCH_LEVELS` is found by
-    bisection: three or four searches instead of ten.
+    bisection, between the best level some candidate survives :func:`prescreen`
+    at and a plain block (``match`` 0): two to four searches instead of ten.
     """
     speed = np.linalg.norm(cands.v_ball, axis=1)
     found = {}
 
-    def search_level(i: int):
+    P = prescreen_map(system, q0)
+    cap = system.planner.max_partial_mismatch
+
+    def setup(i: int):
         match = MATCH_LEVELS[i]
         spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
                                       match=match, v0_tip=v0_tip, a0_tip=a0_tip)
         search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0,
-                         follow_through=True, match=match)
+                         follow_through=True, match=match, P=P)
+        # what would leave more relative speed than can be caught again is no option
+        search.kappa[(1.0 - match) * speed > cap] = np.inf
+        return search
+
+    def alive(i: int) -> bool:
+        return bool(np.any((1.0 - MATCH_LEVELS[i]) * speed <= cap)) and not np.all(
+            np.isinf(setup(i).kappa))
+
+    def search_level(i: int):
+        search = setup(i)
         search.coarse_to_fine(strides, keep, speed)  # stage 1 alone
-        counts[f"partial_{match:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
+        counts[f"partial_{MATCH_LEVELS[i]:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
         # then stage 1 with the follow-through, least relative speed first
         plan, _ = search.lazy_stage2(score=speed)
         return plan
 
-    lo, hi = 0, len(MATCH_LEVELS) - 1  # MATCH_LEVELS is best first: find the first that fits
-    last = search_level(hi)
-    if last is None:
-        return None
-    found[hi] = last
-    while lo < hi:
+    last = len(MATCH_LEVELS) - 1
+    lo = next((i for i in range(last + 1) if alive(i)), None)
+    if lo is None:
+        return None  # nothing slow enough to catch again survives the pruning
+    hi = last
+    while lo < hi:  # MATCH_LEVELS is best first: find the first level that fits
         mid = (lo + hi) // 2
         plan = search_level(mid)
         if plan is None:
@@ -288,6 +315,8 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
         else:
             found[mid] = plan
             hi = mid
+    if hi not in found:
+        found[hi] = search_level(hi)
     return found[hi]
 
 
@@ -295,8 +324,9 @@ def exhaustive_partial_match(system: CatchSystem, ball: BallState, t_now: float 
                              q_now: np.ndarray | None = None):
     """The reference for :func:`_partial_match`: every candidate at every level of
     :data:`MATCH_LEVELS` unrolled whole (stage 1 and follow-through), no pruning;
-    the best level with a candidate that passes, then the least relative speed,
-    then the lowest condition number. The arm starts at rest. (Seconds, not
+    the best level with a candidate that passes and leaves at most
+    ``max_partial_mismatch``, then the least relative speed, then the lowest
+    condition number. The arm starts at rest. (Seconds, not
     milliseconds: for tests.)"""
     q0 = system.q_start if q_now is None else np.asarray(q_now, float)
     path = predict_flight_fast(ball, system.planner.horizon, system.physics)
@@ -312,6 +342,7 @@ def exhaustive_partial_match(system: CatchSystem, ball: BallState, t_now: float 
         checks = accept(system, result)
         checks.pop("keeps_ball_on_paddle")
         ok = np.logical_and.reduce(list(checks.values()))
+        ok &= (1.0 - match) * speed <= system.planner.max_partial_mismatch
         if ok.any():
             rows = np.flatnonzero(ok)
             kappa = condition_numbers(result.J_task_contact[rows], system.length_scale)
