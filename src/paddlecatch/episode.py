@@ -8,6 +8,10 @@ The loop, per 1 ms tick starting at t_k:
    velocity (p_{k+1} - p_k) / dt, angular J_w(q_{k+1}) dq_k) go to the ball
    engine, which advances the ball to t_{k+1}.
 
+When the catcher asks for it (``panda`` profile: the ball bounced or rolled off),
+the loop replans from the ball's state and the arm's motion at that tick and
+hands the new plan over (``Episode.replans`` records each).
+
 Planning is :func:`paddlecatch.planning.realtime.plan_realtime`; kinematics, the
 controller tick and the ball step run compiled (:mod:`paddlecatch.control.kernels`,
 :mod:`paddlecatch.ball.kernels`), each checked against its numpy reference.

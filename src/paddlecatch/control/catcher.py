@@ -2,7 +2,13 @@
 
 It owns the controller's state (phase, last normal command, stop ramp) and
 turns the arm's kinematics and the ball's measured state into a joint velocity
-command. Stage references and the tracker are the compiled kernels of
+command: stage 1 (the intercept spline), stage 2 (the ball brought to rest) and
+the level-hold-stop; after a partial match (``panda``) the tip follows through
+along the planned stopping path until the ball rests on the face; after an
+unplanned separation it asks for a replan (``needs_replan``, served by the
+episode) and, if nothing is reachable, settles (``Phase.SETTLE``). With a
+:class:`~paddlecatch.control.limiter.JointLimiter` every command is filtered to
+Franka's limits. Stage references and the tracker are the compiled kernels of
 :mod:`paddlecatch.control.kernels` - the same math the planner unrolls, checked
 against the numpy reference in :mod:`paddlecatch.control.references` and
 :func:`paddlecatch.control.tracking.track_step`.

@@ -269,14 +269,12 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
     Only candidates that leave at most ``planner.max_partial_mismatch`` of
     relative speed are considered.
 
-    Whether some candidate fits the limits is (nearly) monotonic in the match
-    fraction, so the largest fitting level of :data:`MATCH_LEVELS` is found by
-    bisection, between the best level some candidate survives :func:`prescreen`
-    at and a plain block (``match`` 0): two to four searches instead of ten.
+    Levels of :data:`MATCH_LEVELS` are tried best first; a level no candidate
+    survives :func:`prescreen` and the catch-again cap at costs no rollout, and
+    the pruning's estimate is close enough that the first level tried usually
+    is, or is next to, the answer.
     """
     speed = np.linalg.norm(cands.v_ball, axis=1)
-    found = {}
-
     P = prescreen_map(system, q0)
     cap = system.planner.max_partial_mismatch
 
@@ -299,25 +297,20 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
         search.coarse_to_fine(strides, keep, speed)  # stage 1 alone
         counts[f"partial_{MATCH_LEVELS[i]:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
         # then stage 1 with the follow-through, least relative speed first
-        plan, _ = search.lazy_stage2(score=speed)
+        plan, tried = search.lazy_stage2(score=speed)
+        if plan is None and np.isnan(search.kappa).any():  # no level dismissed on a shortcut
+            search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
+            plan, _ = search.lazy_stage2(tried, score=speed)
         return plan
 
-    last = len(MATCH_LEVELS) - 1
-    lo = next((i for i in range(last + 1) if alive(i)), None)
-    if lo is None:
-        return None  # nothing slow enough to catch again survives the pruning
-    hi = last
-    while lo < hi:  # MATCH_LEVELS is best first: find the first level that fits
-        mid = (lo + hi) // 2
-        plan = search_level(mid)
-        if plan is None:
-            lo = mid + 1
-        else:
-            found[mid] = plan
-            hi = mid
-    if hi not in found:
-        found[hi] = search_level(hi)
-    return found[hi]
+    # the levels some candidate survives at (the limits prune the high ones, the
+    # catch-again cap the low ones), best first, until one has a plan
+    for i in range(len(MATCH_LEVELS)):
+        if alive(i):
+            plan = search_level(i)
+            if plan is not None:
+                return plan
+    return None
 
 
 def exhaustive_partial_match(system: CatchSystem, ball: BallState, t_now: float = 0.0,
