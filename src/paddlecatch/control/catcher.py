@@ -142,7 +142,7 @@ class Catcher:
         self._ddq_last = (dq - self._dq_last) / self.physics.dt
         self._dq_last = np.array(dq, dtype=float)
         if self.replan_enabled:
-            self._watch_separation(t, arm, p_ball)
+            self._watch_separation(t, arm, p_ball, v_ball)
         resting = self.limiter is None or self.limiter.at_rest
         if self._ramp_done and resting and self.arm_stopped_t is None:
             self.arm_stopped_t = t
@@ -161,10 +161,13 @@ class Catcher:
         a replan starts from."""
         return self._dq_last.copy(), self._ddq_last.copy()
 
-    def _watch_separation(self, t: float, arm: ArmKinematics, p_ball: np.ndarray) -> None:
+    def _watch_separation(self, t: float, arm: ArmKinematics, p_ball: np.ndarray,
+                          v_ball: np.ndarray | None = None) -> None:
         """After the planned contact, ask for a replan (``needs_replan``) when the
         ball, having touched the face, has been off it - bounced, or rolled over
-        the rim - for ``SEPARATION_TICKS`` ticks: once per separation."""
+        the rim - for ``SEPARATION_TICKS`` ticks: once per separation. While the
+        paddle settles a ball, only a hop higher than ``SETTLE_HOP`` asks (the
+        settling takes the small ones)."""
         if self.targets is None or self.phase not in (
                 Phase.DECELERATE, Phase.LEVEL_AND_HOLD, Phase.SETTLE):
             self._separated_ticks = 0
@@ -180,8 +183,12 @@ class Catcher:
             self._touched = True
         self._separated_ticks = self._separated_ticks + 1 if off else 0
         if self._separated_ticks >= self.SEPARATION_TICKS and self._touched:
-            self.needs_replan = True
             self._touched = False
+            if self.phase == Phase.SETTLE and v_ball is not None:
+                up = (v_ball - self._dq_tip(arm)) @ n
+                if up <= 0.0 or up * up / (-2.0 * self.physics.g_world[2]) < self.SETTLE_HOP:
+                    return
+            self.needs_replan = True
 
     def retarget(self, t: float, targets: CatchTargets | None) -> None:
         """Follow a new plan from tick ``t`` on (a replan after a bounce). With
@@ -221,6 +228,7 @@ class Catcher:
         self._anchored = True
 
     ANCHOR_TIME = 0.01  # s the ball must rest on the face before stage 2 follows it (partial match)
+    SETTLE_HOP = 0.05  # m: while settling, a hop at least this high is replanned for
     SETTLE_GAIN = 10.0  # 1/s: settling is unhurried, so the joint-limit filter stays idle
     SETTLE_TILT = 0.3  # s/m: face tilt per sideways ball speed while settling
     SETTLE_LEVEL_TILT = np.deg2rad(0.2)  # rad: the face counts as level when settling
