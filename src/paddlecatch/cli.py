@@ -143,6 +143,7 @@ def _resolve_scenario(args):
 
 def cmd_run(args) -> int:
     from paddlecatch.configure import build_system
+    from paddlecatch.planning.realtime import plan_realtime
     from paddlecatch.episode import run_episode
     from paddlecatch.outcome import summarize
     from paddlecatch.recording import save_episode
@@ -153,6 +154,8 @@ def cmd_run(args) -> int:
     scenario = spec.scenario
     default_name = scenario.name if scenario.seed is None else f"random-{scenario.seed}"
     out = args.out or Path("runs") / default_name
+    # load the compiled kernels first, so planning_ms is the plan's own time
+    plan_realtime(system, get_scenario("side").initial_state())
     episode = run_episode(system, scenario)
     summary = summarize(episode)
     out.parent.mkdir(parents=True, exist_ok=True)
