@@ -77,3 +77,18 @@ def test_cli_runs_a_good_file(tmp_path, capsys):
     assert main(["run", "--scenario-file", str(good), "--out", str(tmp_path / "o"),
                  "--no-plots"]) == 0
     assert (tmp_path / "o" / "summary.json").exists()
+
+
+def test_arm_start_pose_by_name_or_joints_and_bad_values_named():
+    from paddlecatch.ball.scenarios import PADDLE_UP_POSE
+    base = '[ball]\np_world = [0.45, 0.0, 0.6]\nv_world = [0.0, 0.0, 0.0]\n'
+    assert parse_scenario(base + '[arm]\nstart_pose = "paddle-up"\n').scenario.q_start == PADDLE_UP_POSE
+    assert parse_scenario(base + '[arm]\nstart_pose = "ready"\n').scenario.q_start is None
+    q = [0.1, -0.5, 0.0, -2.0, 0.0, 1.5, 0.7]
+    assert parse_scenario(base + f'[arm]\nq_start = {q}\n').scenario.q_start == tuple(q)
+    for bad, field in (('start_pose = "upside-down"', "arm.start_pose"),
+                       ('q_start = [0, 0, 0]', "arm.q_start"),
+                       ('q_start = [0, 0, 0, 0.5, 0, 1.5, 0.7]', "arm.q_start[3]"),
+                       ('elbow = 1', "arm.elbow")):
+        with pytest.raises(ScenarioError, match=field.replace("[", r"\[").replace("]", r"\]")):
+            parse_scenario(base + f'[arm]\n{bad}\n')

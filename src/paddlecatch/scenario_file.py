@@ -20,6 +20,10 @@ Example::
     [paddle]                         # optional
     restitution = 0.7
 
+    [arm]                            # optional: where the arm starts
+    start_pose = "paddle-up"         # ready (default) | paddle-up
+    # q_start = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # or explicit joints [rad]
+
 Every error names the field and its valid range (:class:`ScenarioError`).
 """
 
@@ -61,7 +65,40 @@ OPTIONAL_TABLES: dict[str, dict[str, tuple[type, float | None, float | None]]] =
         "friction": (float, 0.0, 2.0),
     },
 }
-TOP_KEYS = ("name", "description", "ball", *OPTIONAL_TABLES)
+TOP_KEYS = ("name", "description", "ball", "arm", *OPTIONAL_TABLES)
+START_POSES = ("ready", "paddle-up")
+
+
+def _start_pose(arm) -> tuple[float, ...] | None:
+    """The ``[arm]`` table: a named start pose or seven joint angles within Franka's range."""
+    from paddlecatch.ball.scenarios import PADDLE_UP_POSE
+    from paddlecatch.robot.limits import FRANKA_PANDA_LIMITS, READY_POSE
+
+    if not isinstance(arm, dict):
+        raise ScenarioError("arm", f"got {arm!r}", "a table with start_pose or q_start")
+    _check_keys("arm", arm, ("start_pose", "q_start"))
+    if "start_pose" in arm and "q_start" in arm:
+        raise ScenarioError("arm", "both start_pose and q_start given", "one of them")
+    if "start_pose" in arm:
+        name = arm["start_pose"]
+        if name not in START_POSES:
+            raise ScenarioError("arm.start_pose", f"got {name!r}", ", ".join(START_POSES))
+        return None if name == "ready" else tuple(PADDLE_UP_POSE)
+    if "q_start" in arm:
+        q = arm["q_start"]
+        lim = FRANKA_PANDA_LIMITS
+        valid = ("seven joint angles [rad] within Franka's range: "
+                 + ", ".join(f"[{lo:.4f}, {hi:.4f}]" for lo, hi in zip(lim.q_min, lim.q_max)))
+        if (not isinstance(q, list) or len(q) != 7 or any(
+                isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+                for x in q)):
+            raise ScenarioError("arm.q_start", f"got {q!r}", valid)
+        for i, x in enumerate(q):
+            if not lim.q_min[i] <= x <= lim.q_max[i]:
+                raise ScenarioError(f"arm.q_start[{i}]", f"got {x!r}", valid)
+        q = tuple(float(x) for x in q)
+        return None if tuple(READY_POSE) == q else q
+    return None
 
 
 @dataclass(frozen=True)
@@ -149,7 +186,8 @@ def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
     for key, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
             raise ScenarioError(key, f"got {value!r}", "a string")
-    return ScenarioSpec(Scenario(name, description, p, v), overrides)
+    q_start = _start_pose(doc["arm"]) if "arm" in doc else None
+    return ScenarioSpec(Scenario(name, description, p, v, q_start=q_start), overrides)
 
 
 def load_scenario_file(path: str | Path) -> ScenarioSpec:
