@@ -127,3 +127,23 @@ def test_compiled_slowdown_choice_matches_numpy(system):
         expected = np.where(np.isnan(expected) & ok, T, expected)
     assert np.array_equal(chosen, expected, equal_nan=True)
     assert np.isfinite(chosen).any() and len(set(chosen[np.isfinite(chosen)])) > 1
+
+
+def test_follow_through_is_the_stopping_path_under_the_held_normal(system):
+    """After a partial match the tip reference is the ball's stopping path (numpy
+    BallStopReference), offset by the standoff along the contact normal, sampled mid-tick."""
+    from paddlecatch.control.references import BallStopReference
+    rng = np.random.default_rng(11)
+    n_c = rng.normal(size=3)
+    n_c /= np.linalg.norm(n_c)
+    p_c, v_c, a_c = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+    ref = BallStopReference(np.array([0.3]), np.array([0.4]), p_c[None], v_c[None], a_c[None],
+                            n_c[None])
+    dt, c = 1e-3, system.standoff
+    for t in (0.3, 0.35, 0.5, 0.69, 0.8):
+        out = [np.empty(3) for _ in range(4)]
+        K.follow_through_into(t, dt, 0.3, 0.4, p_c, v_c, a_c, n_c, c, *out)
+        p_mid, v_mid, _ = ref.at(t + 0.5 * dt)
+        assert np.allclose(out[0], p_mid[0] - c * n_c - 0.5 * dt * v_mid[0], atol=1e-12)
+        assert np.allclose(out[1], v_mid[0], atol=1e-12)
+        assert np.allclose(out[2], n_c) and np.allclose(out[3], 0.0)

@@ -8,7 +8,6 @@ import pytest
 
 from paddlecatch.ball.physics import ContactEvent
 from paddlecatch.ball.scenarios import PADDLE_UP_POSE, PADDLE_UP_TIP_WORLD, get_scenario
-from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
 from paddlecatch.control.phases import Phase
 from paddlecatch.control.solve import SolverGains, solve_weighted, task_jacobian

@@ -42,7 +42,6 @@ import numpy as np
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.state import BallState
 from paddlecatch.control.references import BallStopReference, InterceptSpline
-from paddlecatch.control.splines import polynomial_eval
 from paddlecatch.control.solve import SolverGains
 from paddlecatch.planning.candidates import make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
