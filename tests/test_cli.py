@@ -95,3 +95,18 @@ def test_bad_arguments_exit_2_with_a_message(argv, message, capsys, tmp_path):
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_panda_run_with_bounces_writes_every_file_and_says_how_many_contacts(tmp_path, capsys):
+    out = tmp_path / "short"
+    assert main(["run", "short-drop", "--robot", "panda", "--out", str(out), "--no-replay"]) == 0
+    for name in ("episode.npz", "episode.csv", "summary.json", "ball.png", "velocity.png",
+                 "joints.png"):
+        assert (out / name).stat().st_size > 0, name
+    s = json.loads((out / "summary.json").read_text())
+    assert s["robot"] == "panda" and s["outcome"] == "caught" and s["contacts"] >= 2
+    assert all(u["ratio"] <= 1.0 for u in s["limits"].values())
+    assert s["intercept"]["match"] < 1.0 and s["intercept"]["planned_mismatch"] > 0.1
+    assert 5 in np.load(out / "episode.npz")["phase"]  # it settled the ball
+    text = capsys.readouterr().out
+    assert f"caught after {s['contacts']} contacts" in text and "partial match" in text

@@ -17,7 +17,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-PHASE_NAMES = ("waiting", "intercept", "decelerate", "level & hold", "frozen")
+from paddlecatch.control.phases import Phase  # noqa: E402
+
+PHASE_NAMES = {
+    Phase.WAITING: "waiting", Phase.INTERCEPT: "intercept", Phase.DECELERATE: "decelerate",
+    Phase.LEVEL_AND_HOLD: "level & hold", Phase.FROZEN: "frozen", Phase.SETTLE: "settle",
+}
 AXES = "xyz"
 
 
@@ -25,7 +30,8 @@ def _marks(ax, t, phase, first_contact_t) -> None:
     changes = np.flatnonzero(np.diff(phase)) + 1
     for i in changes:
         ax.axvline(t[i], color="0.6", lw=0.8, ls="--")
-        ax.text(t[i], 1.0, f" {PHASE_NAMES[phase[i]]}", transform=ax.get_xaxis_transform(),
+        ax.text(t[i], 1.0, f" {PHASE_NAMES.get(int(phase[i]), str(phase[i]))}",
+                transform=ax.get_xaxis_transform(),
                 fontsize=7, color="0.4", va="top", rotation=90)
     if first_contact_t is not None:
         ax.axvline(first_contact_t, color="tab:red", lw=1.0, label="first contact")
