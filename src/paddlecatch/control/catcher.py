@@ -116,20 +116,7 @@ class Catcher:
             p_ball, v_ball: (3,) measured ball state [m, m/s].
         """
         self._update_phase(t, p_ball)
-        follow = False
-        if (self.targets is not None and self.targets.match < 1.0
-                and self.phase in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD) and not self._anchored):
-            # a partial match: the paddle follows through along the planned (scaled)
-            # stopping path, as the planner checked it, until the ball stays on the
-            # face - then stage 2 restarts from the ball's measured state - or a
-            # replan takes over after a bounce
-            resting = self._on_face(arm, p_ball) and abs(
-                (v_ball - self._dq_tip(arm)) @ arm.R_world_face[0, :, 2]) < self.physics.stickiness
-            self._on_face_ticks = self._on_face_ticks + 1 if resting else 0
-            if self._on_face_ticks * self.physics.dt >= self.ANCHOR_TIME:
-                self._anchor(t, arm, p_ball, v_ball)
-            else:
-                follow = True
+        follow = self._follows_through(t, arm, p_ball, v_ball)
         if self.phase in (Phase.WAITING, Phase.FROZEN) or self._ramp_done:
             dq_des = np.zeros(7)
         elif follow:
@@ -248,9 +235,8 @@ class Catcher:
         stops."""
         if self._settle_z is None:
             self._settle_z = float(arm.p_world_tip[0, 2])
-        rel = p_ball - arm.p_world_tip[0]
         n = arm.R_world_face[0, :, 2]
-        on_face = rel @ n - self.standoff <= self.physics.contact_tolerance
+        on_face = self._on_face(arm, p_ball)
         ctrl = self.controller
         v_rel = v_ball - self._dq_tip(arm)
         tilt = np.arccos(np.clip(n[2], -1.0, 1.0))
@@ -272,6 +258,23 @@ class Catcher:
         p_d = np.array([[landing[0], landing[1], self._settle_z]])
         ref = TipReference(p_d, v_side[None], n_d, np.zeros((1, 3)))
         return self._track_reference(q, arm, ref, gain=self.SETTLE_GAIN) * self._stop_scale(t)
+
+    def _follows_through(self, t, arm, p_ball, v_ball) -> bool:
+        """A partial match after contact: the paddle follows through along the
+        planned (scaled) stopping path, as the planner checked it, until the ball
+        has rested on the face for ``ANCHOR_TIME`` - then stage 2 restarts from the
+        ball's measured state (:meth:`_anchor`) - or a replan takes over."""
+        if (self.targets is None or self.targets.match == 1.0 or self._anchored
+                or self.phase not in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD)):
+            return False
+        n = arm.R_world_face[0, :, 2]
+        resting = (self._on_face(arm, p_ball)
+                   and abs((v_ball - self._dq_tip(arm)) @ n) < self.physics.stickiness)
+        self._on_face_ticks = self._on_face_ticks + 1 if resting else 0
+        if self._on_face_ticks * self.physics.dt >= self.ANCHOR_TIME:
+            self._anchor(t, arm, p_ball, v_ball)
+            return False
+        return True
 
     def _follow_through(self, t, q, arm) -> np.ndarray:
         """Partial match, after contact: the tip follows through along the planned
@@ -298,14 +301,7 @@ class Catcher:
 
     def _track(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
         ref = self._reference(t, arm, p_ball, v_ball)
-        g = self.controller.gains
-        dq, J5, e_p, e_n = np.empty(7), np.empty((5, 7)), np.empty(3), np.empty(3)
-        K.track_into(arm.p_world_tip[0], arm.R_world_face[0], arm.J_world_tip[0], q,
-                     ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], self.q_rest,
-                     self.length_scale, g.k_position, g.k_normal, g.k_null, g.damping,
-                     np.asarray(g.joint_scale, dtype=float),
-                     self._work, J5, dq, e_p, e_n)
-        return dq * self._stop_scale(t)
+        return self._track_reference(q, arm, ref) * self._stop_scale(t)
 
     # -- phases ---------------------------------------------------------------------------
 
