@@ -73,18 +73,19 @@ class _Search:
         self.follow_through, self.match = follow_through, match
         self.system, self.q0, self.t0, self.cands = system, q0, t0, cands
         self.spline, self.ball_ref, self.dq0, self.ddq0 = spline, ball_ref, dq0, ddq0
-        self.kappa = np.full(len(cands), np.nan)  # nan: not evaluated yet
-        self.q_contact = np.tile(q0, (len(cands), 1))
+        self.kappa = np.full(len(cands), np.nan)  # screened condition number; nan: not screened yet
+        self.screen = screen_system(system)
         if system.profile.enforce_limits:  # candidates no motion within the limits can reach
             self.kappa[~prescreen(system, q0, spline, dq0, P)] = np.inf
 
-    def rollout(self, rows, stage1_only):
+    def rollout(self, rows, stage1_only, system=None):
+        system = self.system if system is None else system
         sp, br = _subset(self.spline, self.ball_ref, rows)
-        result = fast_rollout(self.system, self.q0, self.t0, self.cands.face[rows], sp, br,
+        result = fast_rollout(system, self.q0, self.t0, self.cands.face[rows], sp, br,
                               stage1_only=stage1_only, dq0=self.dq0, ddq0=self.ddq0,
                               follow_through=self.follow_through)
         ok = np.ones(len(rows), dtype=bool)
-        checks = accept(self.system, result, stage1_only=stage1_only)
+        checks = accept(system, result, stage1_only=stage1_only)
         if self.follow_through:
             checks.pop("keeps_ball_on_paddle", None)
         for mask in checks.values():
@@ -92,16 +93,15 @@ class _Search:
         return result, ok
 
     def evaluate(self, rows: np.ndarray) -> None:
-        """Stage-1 condition numbers of ``rows`` (inf where stage 1 fails)."""
+        """Screened stage-1 condition numbers of ``rows`` (inf where the screen rejects)."""
         rows = rows[np.isnan(self.kappa[rows])]
         if not len(rows):
             return
-        result, ok = self.rollout(rows, stage1_only=True)
+        result, ok = self.rollout(rows, stage1_only=True, system=self.screen)
         kappa = np.full(len(rows), np.inf)
         if ok.any():
             kappa[ok] = condition_numbers(result.J_task_contact[ok], self.system.length_scale)
         self.kappa[rows] = kappa
-        self.q_contact[rows] = result.q_contact
 
     def coarse_to_fine(self, strides, keep, score) -> None:
         n = len(self.cands)
@@ -132,9 +132,46 @@ class _Search:
             if ok.any():
                 i = int(np.flatnonzero(ok)[0])
                 best = int(rows[i])
-                return make_plan(self.cands, self.spline, self.ball_ref, best, float(kappa[best]),
+                exact = float(condition_numbers(result.J_task_contact[i:i + 1],
+                                                self.system.length_scale)[0])
+                return make_plan(self.cands, self.spline, self.ball_ref, best, exact,
                                  result.q_contact[i], match=self.match), tried
         return None, tried
+
+
+SCREEN_DT = 0.005  # s: the screen's control step (5 ticks in one)
+SCREEN_LIMIT_SLACK = 1.03  # screened peak joint speed and acceleration: within 1.2 % of the 1 ms rollout's (measured)
+SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
+
+
+def screen_system(system: CatchSystem) -> CatchSystem:
+    """The closed loop the screen unrolls: the same controller at ``SCREEN_DT``
+    (its error gains scaled by dt / SCREEN_DT so a step corrects the same share
+    of the error), with tolerances that only reject gross failures.
+
+    Its contact configuration gives the condition number to 0.3 % (median; 2 %
+    at worst) and its peak joint speed and acceleration to about 1 % of the 1 ms
+    rollout's, at a fifth of the ticks; tracking errors are a few mm (against
+    tenths), so the tracking and contact checks are left to the exact rollouts
+    that verify the choice. Jerk at 5 ms is smoothed, so the screen
+    underestimates it - it never rejects on jerk that the exact rollout allows.
+    """
+    scale = system.physics.dt / SCREEN_DT
+    gains = system.controller.gains
+    gains = dataclasses.replace(gains, k_position=gains.k_position * scale,
+                                k_normal=gains.k_normal * scale)
+    p = system.planner
+    planner = dataclasses.replace(
+        p, limit_margin=p.limit_margin * SCREEN_LIMIT_SLACK,
+        max_track_error=p.max_track_error * SCREEN_TRACK_SLACK,
+        max_normal_error=p.max_normal_error * SCREEN_TRACK_SLACK,
+        contact_position_error=p.contact_position_error * SCREEN_TRACK_SLACK**2,
+        contact_velocity_error=p.contact_velocity_error * SCREEN_TRACK_SLACK**2,
+        contact_normal_error=p.contact_normal_error * SCREEN_TRACK_SLACK,
+        min_disc_clearance=p.min_disc_clearance - 0.005)
+    return dataclasses.replace(
+        system, physics=dataclasses.replace(system.physics, dt=SCREEN_DT), planner=planner,
+        controller=dataclasses.replace(system.controller, gains=gains))
 
 
 PRESCREEN_SLACK = 1.4  # a candidate is unrolled unless its estimate is this far past the limits (seen: true peak >= 0.8 x estimate)
@@ -146,6 +183,16 @@ def prescreen_map(system: CatchSystem, q0: np.ndarray) -> np.ndarray:
     _, _, J = system.kinematics.forward(np.asarray(q0, float)[None])
     d = np.asarray(system.controller.gains.joint_scale, dtype=float)
     return d[:, None] * np.linalg.pinv(J[0, :3] * d)
+
+
+def _derivative_rows(n_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
+    """(S, K) rows that map polynomial coefficients c_k (of s^k) to the first and
+    second derivatives in s at the ``PRESCREEN_SAMPLES`` samples of s in [0, 1]."""
+    s = np.linspace(0.0, 1.0, PRESCREEN_SAMPLES)[:, None]
+    k = np.arange(n_coeffs)[None, :]
+    d1 = k * s ** np.maximum(k - 1, 0)
+    d2 = k * (k - 1) * s ** np.maximum(k - 2, 0)
+    return d1, d2
 
 
 def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline,
@@ -162,23 +209,27 @@ def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline,
     (``tests/test_realtime.py`` checks that no candidate within the limits is
     pruned, and the planner's agreement with the exhaustive search).
     """
-    lim, margin = system.profile.limits, system.planner.limit_margin
+    bound = PRESCREEN_SLACK * system.planner.limit_margin
+    return np.max(prescreen_ratios(system, q0, spline, P), axis=0) <= bound
+
+
+def prescreen_ratios(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline,
+                     P: np.ndarray | None = None) -> np.ndarray:
+    """(2, B) estimated peak joint speed and acceleration of each candidate's
+    stage 1 over Franka's limits (see :func:`prescreen`)."""
+    lim = system.profile.limits
     P = prescreen_map(system, q0) if P is None else P
-    c = spline.coeffs  # (B, 8, 3) in s = (t - t0) / T
-    T = (spline.t_c - spline.t0)[:, None, None]
-    s = np.linspace(0.0, 1.0, PRESCREEN_SAMPLES)[None, :, None]
-    K = c.shape[1]
-    v = np.zeros((len(c), PRESCREEN_SAMPLES, 3))
-    a = np.zeros_like(v)
-    for k in range(K - 1, 0, -1):  # Horner for the first and second derivatives
-        v = v * s + k * c[:, None, k]
-        if k >= 2:
-            a = a * s + k * (k - 1) * c[:, None, k]
-    v, a = v / T, a / T**2
-    v_ratio = np.max(np.abs(v @ P.T) / lim.dq_max, axis=(1, 2))
-    a_ratio = np.max(np.abs(a @ P.T) / lim.ddq_max, axis=(1, 2))
-    bound = PRESCREEN_SLACK * margin
-    return (v_ratio <= bound) & (a_ratio <= bound)
+    c = spline.coeffs  # (B, K, 3) in s = (t - t0) / T
+    T = spline.t_c - spline.t0
+    B, K, _ = c.shape
+    D1, D2 = _derivative_rows(K)
+    # one product per kind: (B, K*3) coefficients -> (B, S*7) joint velocity or
+    # acceleration at the samples, over the limits (in s; / T, T^2 to seconds)
+    flat = c.reshape(B, 3 * K)
+    M1 = np.einsum("sk,xj->kxsj", D1, P.T / lim.dq_max).reshape(3 * K, -1)
+    M2 = np.einsum("sk,xj->kxsj", D2, P.T / lim.ddq_max).reshape(3 * K, -1)
+    return np.stack([np.max(np.abs(flat @ M1), axis=1) / T,
+                     np.max(np.abs(flat @ M2), axis=1) / T**2])
 
 
 def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
@@ -252,7 +303,7 @@ def plan_realtime(
                                   strides, keep, counts)
     reason, infeasible = _why(plan, counts), False
     if plan is None and n and system.profile.enforce_limits and not moving:
-        binding = binding_limit(system, ball, t_now, q0)
+        binding = binding_limit(system, ball, t_now, q0, search)
         if binding:
             binding += (f"; within the limits no intercept leaves less than "
                         f"{system.planner.max_partial_mismatch} m/s of relative speed at contact "
@@ -287,14 +338,9 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
         search.kappa[(1.0 - match) * speed > cap] = np.inf
         return search
 
-    def alive(i: int) -> bool:
-        return bool(np.any((1.0 - MATCH_LEVELS[i]) * speed <= cap)) and not np.all(
-            np.isinf(setup(i).kappa))
-
-    def search_level(i: int):
-        search = setup(i)
+    def search_level(search: _Search):
         search.coarse_to_fine(strides, keep, speed)  # stage 1 alone
-        counts[f"partial_{MATCH_LEVELS[i]:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
+        counts[f"partial_{search.match:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
         # then stage 1 with the follow-through, least relative speed first
         plan, tried = search.lazy_stage2(score=speed)
         if plan is None and np.isnan(search.kappa).any():  # no level dismissed on a shortcut
@@ -304,11 +350,15 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
 
     # the levels some candidate survives at (the limits prune the high ones, the
     # catch-again cap the low ones), best first, until one has a plan
-    for i in range(len(MATCH_LEVELS)):
-        if alive(i):
-            plan = search_level(i)
-            if plan is not None:
-                return plan
+    for i, match in enumerate(MATCH_LEVELS):
+        if not np.any((1.0 - match) * speed <= cap):
+            continue
+        search = setup(i)
+        if np.all(np.isinf(search.kappa)):
+            continue
+        plan = search_level(search)
+        if plan is not None:
+            return plan
     return None
 
 
@@ -356,25 +406,57 @@ def ideal_counterpart(system: CatchSystem) -> CatchSystem:
                                controller=dataclasses.replace(ctrl, gains=gains))
 
 
-def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.ndarray) -> str:
+def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.ndarray,
+                  search: _Search | None = None) -> str:
     """Why a limited arm cannot catch a ball the ideal arm can: the limit it would
-    break, in words ("" when the ideal arm cannot catch it either)."""
+    break, in words ("" when the arm cannot catch it even without the limits).
+
+    With ``search`` (the full-match search that found nothing within the limits)
+    the words come from its gentlest candidate - the least estimated joint speed
+    and acceleration (:func:`prescreen_ratios`) - unrolled whole by the same
+    controller with the limits not enforced: one rollout. When that candidate
+    fails for another reason, the ideal arm's own plan decides (a whole search).
+    """
+    if search is not None:
+        free = dataclasses.replace(system, profile=get_profile("ideal"))  # same controller, no limits
+        i = int(np.argmin(np.max(prescreen_ratios(system, q0, search.spline), axis=0)))
+        sp, br = _subset(search.spline, search.ball_ref, np.array([i]))
+        rollout = fast_rollout(free, q0, t_now, search.cands.face[[i]], sp, br)
+        if np.logical_and.reduce(list(accept(free, rollout).values()))[0]:
+            return _limit_words(system, "the gentlest", float(search.cands.t_c[i]),
+                                search.cands.v_ball[i], rollout)
     ideal = ideal_counterpart(system)
-    result = plan_realtime(ideal, ball, t_now, q0)
-    plan = result.plan
+    plan = plan_realtime(ideal, ball, t_now, q0).plan
     if plan is None:
         return ""
     rollout = fast_rollout(ideal, q0, t_now, np.array([float(plan.face)]), plan.spline, plan.ball_ref)
-    ratios = rollout.max_joint_speed[0] / system.profile.limits.dq_max
-    j = int(np.argmax(ratios))
-    speed = float(np.linalg.norm(plan.v_ball))
-    direction = plan.v_ball / max(speed, 1e-9)
-    cart = FRANKA_CARTESIAN_LIMITS.v_trans
-    return (f"infeasible within Franka's limits: the best intercept (t = {plan.t_c:.3f} s) needs "
-            f"the paddle at {speed:.2f} m/s along ({direction[0]:+.2f}, {direction[1]:+.2f}, "
-            f"{direction[2]:+.2f}) (Cartesian limit {cart} m/s), and {JOINT_NAMES[j]} at "
-            f"{rollout.max_joint_speed[0, j]:.2f} rad/s, {ratios[j]:.1f}x its "
-            f"{system.profile.limits.dq_max[j]} rad/s velocity limit")
+    return _limit_words(system, "the ideal arm's", plan.t_c, plan.v_ball, rollout)
+
+
+def _limit_words(system: CatchSystem, which: str, t_c: float, v_ball: np.ndarray, rollout) -> str:
+    """The binding limit of a one-candidate ``rollout`` in words: the paddle's speed
+    against Franka's Cartesian limit, the joint furthest past its velocity limit,
+    and the furthest past its limit of any kind when that is not the velocity."""
+    lim = system.profile.limits
+    kinds = (("velocity", rollout.max_joint_speed[0], lim.dq_max, "rad/s"),
+             ("acceleration", rollout.max_joint_accel[0], lim.ddq_max, "rad/s^2"),
+             ("jerk", rollout.max_joint_jerk[0], lim.dddq_max, "rad/s^3"))
+    worst = []
+    for kind, peak, limit, unit in kinds:
+        j = int(np.argmax(peak / limit))
+        worst.append((float(peak[j] / limit[j]), kind, j, float(peak[j]), float(limit[j]), unit))
+    speed = float(np.linalg.norm(v_ball))
+    d = v_ball / max(speed, 1e-9)
+    ratio, _, j, peak, limit, _ = worst[0]
+    words = (f"infeasible within Franka's limits: {which} intercept (t = {t_c:.3f} s) needs the "
+             f"paddle at {speed:.2f} m/s along ({d[0]:+.2f}, {d[1]:+.2f}, {d[2]:+.2f}) (Cartesian "
+             f"limit {FRANKA_CARTESIAN_LIMITS.v_trans} m/s), and {JOINT_NAMES[j]} at "
+             f"{peak:.2f} rad/s, {ratio:.1f}x its {limit} rad/s velocity limit")
+    top = max(worst)
+    if top[1] != "velocity":
+        words += (f" ({top[1]}: {JOINT_NAMES[top[2]]} at {top[0]:.1f}x its {top[4]:g} "
+                  f"{top[5]} limit)")
+    return words
 
 
 def _why(plan, counts: dict) -> str:
