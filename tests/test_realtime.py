@@ -8,7 +8,14 @@ from paddlecatch.ball.scenarios import NAMED_SCENARIOS, get_scenario
 from paddlecatch.episode import with_start_pose
 from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import plan_intercept
-from paddlecatch.planning.realtime import exhaustive_partial_match, plan_realtime, prescreen
+from paddlecatch.planning.realtime import (
+    MATCH_LEVELS,
+    Prescreen,
+    exhaustive_partial_match,
+    plan_realtime,
+    prescreen,
+    screen_system,
+)
 
 
 def agrees(exhaustive, fast) -> bool:
@@ -40,7 +47,7 @@ def test_best_partial_match_agrees_with_the_exhaustive_partial_search(panda_syst
     """Same match level, and the same candidate (2 ms) or a relative speed within 2 %."""
     hits = []
     for sc in [NAMED_SCENARIOS[n] for n in ("gentle-toss", "short-drop", "hand-off")] + [
-            get_scenario("random", s, "gentle") for s in range(12)]:
+            get_scenario("random", s, "gentle") for s in range(40)]:
         sy, ball = with_start_pose(panda_system, sc), sc.initial_state()
         ex = exhaustive_partial_match(sy, ball)
         rt = plan_realtime(sy, ball).plan
@@ -50,7 +57,7 @@ def test_best_partial_match_agrees_with_the_exhaustive_partial_search(panda_syst
         same_level = rt.match == ex.match
         hits.append(same_level and (abs(rt.t_c - ex.t_c) <= 0.002 + 1e-9
                                     or rt.mismatch <= 1.02 * ex.mismatch))
-    assert np.mean(hits) >= 0.9, hits
+    assert np.mean(hits) >= 0.95, hits
 
 
 def test_prescreen_never_prunes_a_candidate_the_limits_allow(panda_system):
@@ -80,3 +87,67 @@ def test_unreachable_is_not_a_shortcut(system):
     assert (ex.plan is None) == (rt.plan is None)
     if rt.plan is None:
         assert rt.counts["stage1_rollouts"] == rt.counts["candidates"]  # it tried them all
+
+
+def _candidates(sy, sc):
+    from paddlecatch.ball.kernels import predict_flight_fast
+    from paddlecatch.planning.candidates import make_candidates
+    path = predict_flight_fast(sc.initial_state(), sy.planner.horizon, sy.physics)
+    tip = sy.robot.tip_pose(sy.q_start)
+    return make_candidates(sy, path, 0.0, 0.0, n0=tip.n_world).candidates, tip
+
+
+def test_screen_gives_the_1ms_rollouts_peaks_and_condition_numbers(panda_system):
+    """Where the limits decide (peaks within 0.5-1.5x the margin), the 5 ms screen's
+    peak joint speed and acceleration are within 5 % of the 1 ms rollout's, and it
+    puts nothing the margin allows past its slack (so it rejects no candidate the
+    limits allow); its condition numbers are within 2 %. Limits are not enforced
+    here, so that no rollout stops early."""
+    import dataclasses
+
+    from paddlecatch.planning.candidates import references
+    from paddlecatch.planning.intercept import limit_ratios
+    from paddlecatch.planning.realtime import SCREEN_LIMIT_SLACK
+    from paddlecatch.robot.kinematics import condition_numbers
+    from paddlecatch.robot.profiles import get_profile
+    margin = panda_system.planner.limit_margin
+    near = 0
+    for name, match in (("gentle-toss", 0.5), ("hand-off", 0.4), ("short-drop", 0.4),
+                        ("side", 0.2)):
+        sc = NAMED_SCENARIOS[name]
+        sy = dataclasses.replace(with_start_pose(panda_system, sc), profile=get_profile("ideal"))
+        cands, tip = _candidates(sy, sc)
+        spline, ball_ref = references(sy, cands, 0.0, tip.p_world_tip, tip.n_world, match=match)
+        fine = fast_rollout(sy, sy.q_start, 0.0, cands.face, spline, ball_ref, stage1_only=True)
+        coarse = fast_rollout(screen_system(sy), sy.q_start, 0.0, cands.face, spline, ball_ref,
+                              stage1_only=True)
+        r_fine = limit_ratios(sy, fine)[:, :2]
+        r_coarse = limit_ratios(sy, coarse)[:, :2]
+        fits = np.max(r_fine, axis=1) <= margin
+        assert np.all(np.max(r_coarse[fits], axis=1) <= SCREEN_LIMIT_SLACK * margin), name
+        decides = (r_fine >= 0.5 * margin) & (r_fine <= 1.5 * margin)
+        near += int(decides.sum())
+        assert np.all(np.abs(r_coarse[decides] / r_fine[decides] - 1.0) <= 0.05), name
+        k_fine = condition_numbers(fine.J_task_contact, sy.length_scale)
+        k_coarse = condition_numbers(coarse.J_task_contact, sy.length_scale)
+        assert np.all(np.abs(k_coarse / k_fine - 1.0) <= 0.02), name
+    assert near > 100  # the comparison covered the region that matters
+
+
+def test_reference_family_equals_references_at_every_match(panda_system):
+    from paddlecatch.planning.candidates import ReferenceFamily, references
+    sc = NAMED_SCENARIOS["hand-off"]
+    sy = with_start_pose(panda_system, sc)
+    cands, tip = _candidates(sy, sc)
+    for moving in (None, (np.array([0.3, -0.1, 0.2]), np.array([1.0, 2.0, -3.0]))):
+        v0, a0 = (None, None) if moving is None else moving
+        family = ReferenceFamily(sy, cands, 0.0, tip.p_world_tip, tip.n_world, v0_tip=v0, a0_tip=a0)
+        pre = Prescreen(sy, sy.q_start)
+        keep = pre.family(family)
+        for match in (1.0, *MATCH_LEVELS):
+            want = references(sy, cands, 0.0, tip.p_world_tip, tip.n_world, match=match,
+                              v0_tip=v0, a0_tip=a0)
+            got = family.at(match)
+            for a, b in zip(want[0] + want[1], got[0] + got[1]):
+                np.testing.assert_allclose(b, a, rtol=0, atol=1e-10)
+            assert np.array_equal(keep(match), pre.keep(want[0]))

@@ -77,6 +77,32 @@ def at_midstep(reference_at, t: float, dt: float) -> TipReference:
     return TipReference(p_d, mid.v_d, n_d, mid.w_d)
 
 
+def rotation_between(n0: np.ndarray, n_c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit axis (B, 3) and angle (B,) [rad] of the shortest rotation taking the
+    unit vectors ``n0`` to ``n_c`` (any axis perpendicular to ``n0`` when they are
+    parallel or opposite)."""
+    n0, n_c = np.asarray(n0, float), np.asarray(n_c, float)
+    cross = _cross(n0, n_c)
+    sin = np.sqrt(np.einsum("bi,bi->b", cross, cross))
+    cos = np.einsum("bi,bi->b", n0, n_c)
+    angle = np.arctan2(sin, cos)
+    axis = cross / np.maximum(sin, 1e-300)[:, None]
+    parallel = sin <= 1e-9
+    if parallel.any():
+        m = n0[parallel]
+        axis[parallel] = normalize(_cross(m, np.where(np.abs(m[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])))
+    return axis, angle
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (B, 3) arrays (np.cross without its axis handling)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 class InterceptSpline(NamedTuple):
     """Stage-1 reference parameters for B candidates.
 
@@ -108,14 +134,7 @@ class InterceptSpline(NamedTuple):
         v0 = zeros if v0 is None else v0
         a0 = zeros if a0 is None else a0
         coeffs = septic_coefficients(p0, v0, a0, zeros, p_c, v_c, a_c, j_c, t_c - t0)
-        cross = np.cross(n0, n_c)
-        sin = np.linalg.norm(cross, axis=-1)
-        cos = np.sum(n0 * n_c, axis=-1)
-        angle = np.arctan2(sin, cos)
-        # any axis perpendicular to n0 when n0 and n_c are (anti)parallel
-        fallback = normalize(np.cross(n0, np.where(np.abs(n0[:, :1]) < 0.9, [[1, 0, 0]], [[0, 1, 0]])))
-        axis = np.where(sin[:, None] > 1e-9, normalize(cross), fallback)
-        return cls(t0, t_c, coeffs, np.asarray(n0, float), axis, angle)
+        return cls(t0, t_c, coeffs, np.asarray(n0, float), *rotation_between(n0, n_c))
 
     def at(self, t: np.ndarray | float) -> TipReference:
         """Reference at time(s) t [s] (clamped to [t0, t_c])."""

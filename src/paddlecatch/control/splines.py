@@ -59,7 +59,7 @@ def septic_coefficients(
         a1 * T**2 - (2 * c2 + 6 * c3),
         j1 * T**3 - 6 * c3,
     ], axis=1)
-    high = np.einsum("ij,bjk->bik", _SEPTIC_END_INV, residual)
+    high = _SEPTIC_END_INV @ residual
     return np.concatenate([np.stack([c0, c1, c2, c3], axis=1), high], axis=1)
 
 

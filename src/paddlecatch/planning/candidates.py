@@ -21,8 +21,9 @@ from paddlecatch.control.references import (
     InterceptSpline,
     contact_normal,
     normalize,
+    rotation_between,
 )
-from paddlecatch.control.splines import stop_initial_jerk, stop_profile
+from paddlecatch.control.splines import septic_coefficients, stop_initial_jerk, stop_profile
 from paddlecatch.planning.system import CatchSystem
 
 STOP_PATH_SAMPLES = 9
@@ -172,6 +173,67 @@ def start_times(
     speed = np.maximum(np.linalg.norm(cands.v_ball, axis=1), 1e-3)
     duration = np.maximum(cfg.approach_time_factor * travel / speed, cfg.min_approach_time)
     return np.maximum(cands.t_c - duration, t_now)
+
+
+class ReferenceFamily:
+    """The references of one set of candidates at every ``match``, cheaply.
+
+    The stage-1 spline is linear in its end state, and a partial match scales
+    the end velocity, acceleration and jerk and moves the end point only through
+    the blended normal: the coefficients are (start part) + (end point part) +
+    match x (end motion part), so each match level costs a few array operations
+    instead of a new build. ``at(match)`` equals :func:`references` (tested).
+
+    Args: as :func:`references`.
+    """
+
+    def __init__(self, system: CatchSystem, cands: Candidates, t0: float, p0_tip: np.ndarray,
+                 n0: np.ndarray, v0_tip: np.ndarray | None = None,
+                 a0_tip: np.ndarray | None = None):
+        B = len(cands)
+        moving = v0_tip is not None
+        self.cands, self.standoff = cands, system.standoff
+        self.t_start = np.full(B, float(t0)) if moving else start_times(system, cands, t0, p0_tip)
+        T = cands.t_c - self.t_start
+        z = np.zeros((B, 3))
+        v0 = z if not moving else np.broadcast_to(v0_tip, (B, 3))
+        a0 = z if not moving else np.broadcast_to(a0_tip, (B, 3))
+        self.n_start = cands.face[:, None] * n0
+        self._start = septic_coefficients(np.broadcast_to(p0_tip, (B, 3)), v0, a0, z, z, z, z, z, T)
+        self._motion = septic_coefficients(
+            z, z, z, z, z, cands.v_ball, cands.a_ball,
+            stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown), T)
+        one, nil = np.ones((1, 3)), np.zeros((1, 3))
+        # the end point enters every coefficient with a fixed weight (not scaled by T)
+        self._end_weight = septic_coefficients(nil, nil, nil, nil, one, nil, nil, nil,
+                                               np.ones(1))[0, :, 0]
+
+    def end(self, match: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """(B, 3) contact normal and tip intercept point [m] at ``match``."""
+        cands = self.cands
+        if match >= 1.0:
+            return cands.n_c, cands.p_tip
+        # the less of the ball's velocity the paddle takes, the less it turns toward
+        # the catching normal (a plain block keeps its face where it is)
+        n_c = normalize(match * cands.n_c + (1.0 - match) * self.n_start)
+        return n_c, cands.p_ball - self.standoff * n_c
+
+    def coefficient_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The spline's coefficients (B, 8, 3) at ``match`` are
+        ``start + match * motion + weight[None, :, None] * p_tip[:, None, :]``:
+        returns (start, motion, weight (8,))."""
+        return self._start, self._motion, self._end_weight
+
+    def at(self, match: float = 1.0) -> tuple[InterceptSpline, BallStopReference]:
+        """Stage-1 spline and stage-2 ball reference at ``match`` (see :func:`references`)."""
+        cands = self.cands
+        n_c, p_tip = self.end(match)
+        coeffs = self._start + match * self._motion + self._end_weight[None, :, None] * p_tip[:, None, :]
+        spline = InterceptSpline(self.t_start, cands.t_c, coeffs, self.n_start,
+                                 *rotation_between(self.n_start, n_c))
+        ball_ref = BallStopReference(cands.t_c, cands.slowdown, cands.p_ball, match * cands.v_ball,
+                                     match * cands.a_ball, n_c)
+        return spline, ball_ref
 
 
 def references(

@@ -43,10 +43,10 @@ from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.state import BallState
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.control.solve import SolverGains
-from paddlecatch.planning.candidates import make_candidates, references
+from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
-from paddlecatch.planning.intercept import PlanResult, _reason, accept, make_plan
+from paddlecatch.planning.intercept import PlanResult, _reason, accept, limit_ratios, make_plan
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.robot.kinematics import condition_numbers
 from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
@@ -61,22 +61,38 @@ def _subset(spline: InterceptSpline, ball_ref: BallStopReference, rows: np.ndarr
     return InterceptSpline(*(x[rows] for x in spline)), BallStopReference(*(x[rows] for x in ball_ref))
 
 
-class _Search:
-    """Rollouts of one planning problem (the arm's state, the candidates, one match level)."""
+class _Problem:
+    """What every search of one plan shares: the arm's state, the candidates, their
+    reference family, the screen's closed loop and the pruning test's map."""
 
-    def __init__(self, system, q0, t0, cands, spline, ball_ref, dq0, ddq0, follow_through=False,
-                 match=1.0, P=None):
+    def __init__(self, system, q0, t0, cands, family, dq0, ddq0):
+        self.system, self.q0, self.t0, self.cands, self.family = system, q0, t0, cands, family
+        self.dq0, self.ddq0 = dq0, ddq0
+        self.screen = screen_system(system)
+        self.prescreen = Prescreen(system, q0) if system.profile.enforce_limits else None
+
+
+class _Search:
+    """Rollouts of one planning problem at one match level."""
+
+    def __init__(self, problem: _Problem, match: float = 1.0, follow_through: bool = False,
+                 keep: np.ndarray | None = None):
         """``follow_through``: a partial match - evaluate stage 1 together with the
         paddle's follow-through (stage 2 of the scaled reference, which the
         catcher follows until the ball settles or a replan takes over), without
-        the stage-2 check that the ball stays on the paddle."""
+        the stage-2 check that the ball stays on the paddle. ``keep``: the
+        prescreen's mask when it is already known."""
         self.follow_through, self.match = follow_through, match
-        self.system, self.q0, self.t0, self.cands = system, q0, t0, cands
-        self.spline, self.ball_ref, self.dq0, self.ddq0 = spline, ball_ref, dq0, ddq0
-        self.kappa = np.full(len(cands), np.nan)  # screened condition number; nan: not screened yet
-        self.screen = screen_system(system)
-        if system.profile.enforce_limits:  # candidates no motion within the limits can reach
-            self.kappa[~prescreen(system, q0, spline, dq0, P)] = np.inf
+        self.system, self.q0, self.t0 = problem.system, problem.q0, problem.t0
+        self.cands, self.dq0, self.ddq0 = problem.cands, problem.dq0, problem.ddq0
+        self.screen = problem.screen
+        self.spline, self.ball_ref = problem.family.at(match)
+        self.kappa = np.full(len(self.cands), np.nan)  # screened condition number; nan: not yet
+        self.edge = np.zeros(len(self.cands), dtype=bool)  # screened within the limits' slack only
+        self.tried = np.zeros(len(self.cands), dtype=bool)  # verified by a whole 1 ms rollout
+        if problem.prescreen is not None:  # candidates no motion within the limits can reach
+            keep = problem.prescreen.keep(self.spline) if keep is None else keep
+            self.kappa[~keep] = np.inf
 
     def rollout(self, rows, stage1_only, system=None):
         system = self.system if system is None else system
@@ -97,11 +113,16 @@ class _Search:
         rows = rows[np.isnan(self.kappa[rows])]
         if not len(rows):
             return
-        result, ok = self.rollout(rows, stage1_only=True, system=self.screen)
+        # a partial match screens its follow-through too (its limits bind as often)
+        result, ok = self.rollout(rows, stage1_only=not self.follow_through, system=self.screen)
         kappa = np.full(len(rows), np.inf)
         if ok.any():
             kappa[ok] = condition_numbers(result.J_task_contact[ok], self.system.length_scale)
         self.kappa[rows] = kappa
+        if self.system.profile.enforce_limits:
+            # past the limit margin itself (within the screen's slack): verified last
+            self.edge[rows] = np.max(limit_ratios(self.system, result)[:, :2], axis=1) > \
+                self.system.planner.limit_margin
 
     def coarse_to_fine(self, strides, keep, score) -> None:
         n = len(self.cands)
@@ -115,19 +136,19 @@ class _Search:
             offsets = np.arange(-radius, radius + 1, stride)
             self.evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
 
-    def lazy_stage2(self, skip: int = 0, score: np.ndarray | None = None):
-        """Whole rollouts in order of (``score``, then) condition number until one
-        passes every check."""
-        kappa = self.kappa
-        order = np.flatnonzero(np.isfinite(kappa))
-        if score is None:
-            order = order[np.argsort(kappa[order], kind="stable")][skip:]
-        else:
-            order = order[np.lexsort((kappa[order], score[order]))][skip:]
+    def lazy_stage2(self, score: np.ndarray | None = None):
+        """Whole 1 ms rollouts of the screened candidates not verified yet, in order
+        of (``score``, then) screened condition number - those the screen puts
+        past the limit margin (only within its slack) last - until one passes
+        every check. Returns the plan (or None) and the number of rollouts."""
+        order = np.flatnonzero(np.isfinite(self.kappa) & ~self.tried)
+        keys = (self.kappa[order],) + (() if score is None else (score[order],))
+        order = order[np.lexsort(keys + (self.edge[order],))]
         tried = 0
         for start in range(0, len(order), LAZY_BATCH):
             rows = order[start:start + LAZY_BATCH]
             result, ok = self.rollout(rows, stage1_only=False)
+            self.tried[rows] = True
             tried += len(rows)
             if ok.any():
                 i = int(np.flatnonzero(ok)[0])
@@ -195,9 +216,18 @@ def _derivative_rows(n_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
     return d1, d2
 
 
-def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline,
-              dq0: np.ndarray | None = None, P: np.ndarray | None = None) -> np.ndarray:
-    """(B,) candidates worth unrolling under the limits (a cheap pruning test).
+def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> np.ndarray:
+    """(B,) candidates worth unrolling under the limits: :meth:`Prescreen.keep`."""
+    return Prescreen(system, q0).keep(spline)
+
+
+def prescreen_ratios(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> np.ndarray:
+    """(2, B) estimated peak joint speed and acceleration over the limits: :meth:`Prescreen.ratios`."""
+    return Prescreen(system, q0).ratios(spline)
+
+
+class Prescreen:
+    """A cheap pruning test: the candidates worth unrolling under the limits.
 
     The stage-1 reference's tip velocity and acceleration, sampled at
     ``PRESCREEN_SAMPLES`` times, are mapped to joint space with the solver's
@@ -209,27 +239,52 @@ def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline,
     (``tests/test_realtime.py`` checks that no candidate within the limits is
     pruned, and the planner's agreement with the exhaustive search).
     """
-    bound = PRESCREEN_SLACK * system.planner.limit_margin
-    return np.max(prescreen_ratios(system, q0, spline, P), axis=0) <= bound
 
+    def __init__(self, system: CatchSystem, q0: np.ndarray):
+        lim = system.profile.limits
+        self.bound = PRESCREEN_SLACK * system.planner.limit_margin
+        P = prescreen_map(system, q0)
+        # (K*3, S*7) maps from a spline's coefficients (in s) to the joint velocity and
+        # acceleration at the samples, over the limits (then / T, T^2 to seconds)
+        K = 8  # the septic
+        D1, D2 = _derivative_rows(K)
+        self._M1 = np.einsum("sk,xj->kxsj", D1, P.T / lim.dq_max).reshape(3 * K, -1)
+        self._M2 = np.einsum("sk,xj->kxsj", D2, P.T / lim.ddq_max).reshape(3 * K, -1)
 
-def prescreen_ratios(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline,
-                     P: np.ndarray | None = None) -> np.ndarray:
-    """(2, B) estimated peak joint speed and acceleration of each candidate's
-    stage 1 over Franka's limits (see :func:`prescreen`)."""
-    lim = system.profile.limits
-    P = prescreen_map(system, q0) if P is None else P
-    c = spline.coeffs  # (B, K, 3) in s = (t - t0) / T
-    T = spline.t_c - spline.t0
-    B, K, _ = c.shape
-    D1, D2 = _derivative_rows(K)
-    # one product per kind: (B, K*3) coefficients -> (B, S*7) joint velocity or
-    # acceleration at the samples, over the limits (in s; / T, T^2 to seconds)
-    flat = c.reshape(B, 3 * K)
-    M1 = np.einsum("sk,xj->kxsj", D1, P.T / lim.dq_max).reshape(3 * K, -1)
-    M2 = np.einsum("sk,xj->kxsj", D2, P.T / lim.ddq_max).reshape(3 * K, -1)
-    return np.stack([np.max(np.abs(flat @ M1), axis=1) / T,
-                     np.max(np.abs(flat @ M2), axis=1) / T**2])
+    def ratios(self, spline: InterceptSpline) -> np.ndarray:
+        """(2, B) estimated peak joint speed and acceleration of each candidate's
+        stage 1 over Franka's limits."""
+        c = spline.coeffs  # (B, K, 3)
+        T = spline.t_c - spline.t0
+        flat = c.reshape(len(c), -1)
+        return np.stack([np.max(np.abs(flat @ self._M1), axis=1) / T,
+                         np.max(np.abs(flat @ self._M2), axis=1) / T**2])
+
+    def family(self, family: ReferenceFamily):
+        """``keep(match)`` for the family's spline at any match: :meth:`keep`, with the
+        products done once (the coefficients are linear in the match and the end
+        point; :class:`paddlecatch.planning.candidates.ReferenceFamily`)."""
+        start, motion, weight = family.coefficient_parts()
+        B, K, _ = start.shape
+        T = family.cands.t_c - family.t_start
+        w_flat = np.zeros((3, 3 * K))  # p_tip (B, 3) -> its part of the flat coefficients
+        for x in range(3):
+            w_flat[x, x::3] = weight
+        parts = [(start.reshape(B, -1) @ M, motion.reshape(B, -1) @ M, w_flat @ M, T**power)
+                 for M, power in ((self._M1, 1), (self._M2, 2))]
+
+        def keep(match: float) -> np.ndarray:
+            p_tip = family.end(match)[1]
+            ok = np.ones(B, dtype=bool)
+            for base, slope, end, scale in parts:
+                ok &= np.max(np.abs(base + match * slope + p_tip @ end), axis=1) <= self.bound * scale
+            return ok
+
+        return keep
+
+    def keep(self, spline: InterceptSpline) -> np.ndarray:
+        """(B,) the candidates whose estimates are within ``PRESCREEN_SLACK`` of the bound."""
+        return np.max(self.ratios(spline), axis=0) <= self.bound
 
 
 def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
@@ -285,22 +340,22 @@ def plan_realtime(
         ddq0 = np.zeros(7) if ddq_now is None else np.asarray(ddq_now, float)
         v0_tip, a0_tip = tip_motion(system, q0, dq0, ddq0)
     if n:
-        spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
-                                      v0_tip=v0_tip, a0_tip=a0_tip)
-        search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0)
+        family = ReferenceFamily(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
+                                 v0_tip=v0_tip, a0_tip=a0_tip)
+        problem = _Problem(system, q0, t_now, cands, family, dq0, ddq0)
+        search = _Search(problem)
         search.coarse_to_fine(strides, keep, np.zeros(n))
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
         plan, tried = search.lazy_stage2()
         if plan is None and np.isnan(search.kappa).any():  # never call unreachable on a shortcut
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
-            plan, more = search.lazy_stage2(tried)
+            plan, more = search.lazy_stage2()
             tried += more
         counts["stage1_rollouts"] = int(np.sum(~np.isnan(search.kappa)))
         counts["stage1_passed"] = int(np.sum(np.isfinite(search.kappa)))
         counts["whole_rollouts"] = tried
         if plan is None and system.profile.enforce_limits:
-            plan = _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0,
-                                  strides, keep, counts)
+            plan = _partial_match(problem, strides, keep, counts)
     reason, infeasible = _why(plan, counts), False
     if plan is None and n and system.profile.enforce_limits and not moving:
         binding = binding_limit(system, ball, t_now, q0, search)
@@ -312,8 +367,7 @@ def plan_realtime(
     return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
 
 
-def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, strides, keep,
-                   counts):
+def _partial_match(problem: _Problem, strides, keep, counts):
     """The best partial match within the limits (see the module docstring), or None.
 
     Only candidates that leave at most ``planner.max_partial_mismatch`` of
@@ -324,19 +378,9 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
     the pruning's estimate is close enough that the first level tried usually
     is, or is next to, the answer.
     """
-    speed = np.linalg.norm(cands.v_ball, axis=1)
-    P = prescreen_map(system, q0)
-    cap = system.planner.max_partial_mismatch
-
-    def setup(i: int):
-        match = MATCH_LEVELS[i]
-        spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
-                                      match=match, v0_tip=v0_tip, a0_tip=a0_tip)
-        search = _Search(system, q0, t_now, cands, spline, ball_ref, dq0, ddq0,
-                         follow_through=True, match=match, P=P)
-        # what would leave more relative speed than can be caught again is no option
-        search.kappa[(1.0 - match) * speed > cap] = np.inf
-        return search
+    speed = np.linalg.norm(problem.cands.v_ball, axis=1)
+    cap = problem.system.planner.max_partial_mismatch
+    prescreen = problem.prescreen.family(problem.family)
 
     def search_level(search: _Search):
         search.coarse_to_fine(strides, keep, speed)  # stage 1 alone
@@ -345,18 +389,20 @@ def _partial_match(system, q0, t_now, cands, tip0, v0_tip, a0_tip, dq0, ddq0, st
         plan, tried = search.lazy_stage2(score=speed)
         if plan is None and np.isnan(search.kappa).any():  # no level dismissed on a shortcut
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
-            plan, _ = search.lazy_stage2(tried, score=speed)
+            plan, _ = search.lazy_stage2(score=speed)
         return plan
 
     # the levels some candidate survives at (the limits prune the high ones, the
     # catch-again cap the low ones), best first, until one has a plan
-    for i, match in enumerate(MATCH_LEVELS):
-        if not np.any((1.0 - match) * speed <= cap):
+    for match in MATCH_LEVELS:
+        # what would leave more relative speed than can be caught again is no option
+        kept = (1.0 - match) * speed <= cap
+        if not kept.any():
             continue
-        search = setup(i)
-        if np.all(np.isinf(search.kappa)):
+        kept &= prescreen(match)
+        if not kept.any():
             continue
-        plan = search_level(search)
+        plan = search_level(_Search(problem, match, follow_through=True, keep=kept))
         if plan is not None:
             return plan
     return None
@@ -419,7 +465,8 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
     """
     if search is not None:
         free = dataclasses.replace(system, profile=get_profile("ideal"))  # same controller, no limits
-        i = int(np.argmin(np.max(prescreen_ratios(system, q0, search.spline), axis=0)))
+        pre = Prescreen(system, q0)
+        i = int(np.argmin(np.max(pre.ratios(search.spline), axis=0)))
         sp, br = _subset(search.spline, search.ball_ref, np.array([i]))
         rollout = fast_rollout(free, q0, t_now, search.cands.face[[i]], sp, br)
         if np.logical_and.reduce(list(accept(free, rollout).values()))[0]:
