@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 
@@ -142,20 +144,25 @@ def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thicknes
     return p, v, w, paddle_event, ground_event, gap_raw, u_out, n_out
 
 
+@functools.lru_cache(maxsize=32)
+def _physics_args(cfg: PhysicsConfig) -> tuple:
+    """The kernel's physics arguments of ``cfg`` (frozen, so cached)."""
+    return (cfg.dt, cfg.gravity, cfg.drag_per_mass, cfg.ball_radius, cfg.ground_restitution,
+            cfg.ground_friction, cfg.rest_speed, cfg.stickiness, cfg.ball_inertia_factor)
+
+
+_NO_DISC = (False, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0, 0.0)
+
+
 def step_ball_fast(state: BallState, disc, cfg: PhysicsConfig):
     """:func:`paddlecatch.ball.physics.step_ball`, compiled (returns a ``StepResult``)."""
-    from paddlecatch.ball.physics import ContactEvent, StepResult
+    from paddlecatch.ball.physics import EVENTS, StepResult
 
     if disc is None:
-        z3, eye = np.zeros(3), np.eye(3)
-        args = (False, z3, eye, z3, z3, 0.0, 0.0, 0.0, 0.0)
+        args = _NO_DISC
     else:
         args = (True, disc.p_world, disc.R_world, disc.v_world, disc.w_world, disc.radius,
                 disc.thickness, disc.restitution, disc.friction)
     p, v, w, pe, ge, gap, u, n = step_ball_kernel(
-        state.p_world, state.v_world, state.w_world, *args, cfg.dt, cfg.gravity,
-        cfg.drag_per_mass, cfg.ball_radius, cfg.ground_restitution, cfg.ground_friction,
-        cfg.rest_speed, cfg.stickiness, cfg.ball_inertia_factor,
-    )
-    return StepResult(BallState(p, v, w), ContactEvent(pe), ContactEvent(ge),
-                      max(gap, 0.0), gap, u, n)
+        state.p_world, state.v_world, state.w_world, *args, *_physics_args(cfg))
+    return StepResult(BallState(p, v, w), EVENTS[pe], EVENTS[ge], max(gap, 0.0), gap, u, n)

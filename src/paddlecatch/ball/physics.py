@@ -42,6 +42,9 @@ class ContactEvent(IntEnum):
     BOUNCE = 2  #: impact faster than the threshold: rebound
 
 
+EVENTS = tuple(ContactEvent)  #: the events by value (a lookup faster than the enum's call)
+
+
 class Disc(NamedTuple):
     """The paddle's disc at one instant (world frame).
 

@@ -17,6 +17,7 @@ against the numpy reference in :mod:`paddlecatch.control.references` and
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,6 +36,11 @@ from paddlecatch.control.references import (
 from paddlecatch.control.splines import smoothstep7
 from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.tracking import ArmKinematics
+
+
+def _norm3(v: np.ndarray) -> float:
+    """Length of a 3-vector (np.linalg.norm costs more than the arithmetic here)."""
+    return math.sqrt(float(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]))
 
 
 @dataclass(frozen=True)
@@ -164,7 +170,7 @@ class Catcher:
         rel = p_ball - arm.p_world_tip[0]
         n = arm.R_world_face[0, :, 2]
         gap = rel @ n - self.standoff
-        lateral = np.linalg.norm(rel - (rel @ n) * n)
+        lateral = _norm3(rel - (rel @ n) * n)
         off = gap > self.SEPARATION_GAP or lateral > self.paddle_radius
         if gap <= self.physics.contact_tolerance and not off:
             self._touched = True
@@ -202,7 +208,7 @@ class Catcher:
         rel = p_ball - arm.p_world_tip[0]
         n = arm.R_world_face[0, :, 2]
         return bool(rel @ n - self.standoff <= self.physics.contact_tolerance
-                    and np.linalg.norm(rel - (rel @ n) * n) <= self.paddle_radius)
+                    and _norm3(rel - (rel @ n) * n) <= self.paddle_radius)
 
     def _anchor(self, t: float, arm: ArmKinematics, p_ball: np.ndarray, v_ball: np.ndarray) -> None:
         """Restart the stage-2 ball reference from the ball's measured state at t."""
@@ -239,8 +245,8 @@ class Catcher:
         on_face = self._on_face(arm, p_ball)
         ctrl = self.controller
         v_rel = v_ball - self._dq_tip(arm)
-        tilt = np.arccos(np.clip(n[2], -1.0, 1.0))
-        at_rest = (on_face and np.linalg.norm(v_rel) < ctrl.level_speed
+        tilt = math.acos(min(max(float(n[2]), -1.0), 1.0))
+        at_rest = (on_face and _norm3(v_rel) < ctrl.level_speed
                    and tilt < self.SETTLE_LEVEL_TILT)
         self._settled_ticks = self._settled_ticks + 1 if at_rest else 0
         if self._settled_ticks * self.physics.dt >= ctrl.level_hold and self.stop_started_t is None:
@@ -251,12 +257,13 @@ class Catcher:
         z_ball = self._settle_z + self.standoff
         g = -self.physics.g_world[2]
         dz = p_ball[2] - z_ball
-        t_land = 0.0 if dz <= 0.0 else (v_ball[2] + np.sqrt(v_ball[2] ** 2 + 2.0 * g * dz)) / g
-        v_side = np.array([v_ball[0], v_ball[1], 0.0])
-        landing = p_ball + t_land * v_side
-        n_d = normalize((np.array([0.0, 0.0, 1.0]) - self.SETTLE_TILT * v_side)[None])
-        p_d = np.array([[landing[0], landing[1], self._settle_z]])
-        ref = TipReference(p_d, v_side[None], n_d, np.zeros((1, 3)))
+        vx, vy, vz = float(v_ball[0]), float(v_ball[1]), float(v_ball[2])
+        t_land = 0.0 if dz <= 0.0 else (vz + math.sqrt(vz * vz + 2.0 * g * dz)) / g
+        k = self.SETTLE_TILT
+        n_d = np.array([[-k * vx, -k * vy, 1.0]])
+        n_d /= math.sqrt(1.0 + k * k * (vx * vx + vy * vy))
+        p_d = np.array([[p_ball[0] + t_land * vx, p_ball[1] + t_land * vy, self._settle_z]])
+        ref = TipReference(p_d, np.array([[vx, vy, 0.0]]), n_d, np.zeros((1, 3)))
         return self._track_reference(q, arm, ref, gain=self.SETTLE_GAIN) * self._stop_scale(t)
 
     def _follows_through(self, t, arm, p_ball, v_ball) -> bool:
@@ -307,7 +314,7 @@ class Catcher:
 
     def _update_phase(self, t: float, p_ball: np.ndarray) -> None:
         r = self.physics.ball_radius
-        inside = np.linalg.norm(p_ball) <= self.workspace_radius + r
+        inside = _norm3(p_ball) <= self.workspace_radius + r
         self.ball_entered |= bool(inside)
         if self.phase == Phase.FROZEN or self.targets is None:
             return

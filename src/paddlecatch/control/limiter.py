@@ -93,4 +93,4 @@ class JointLimiter:
 
     @property
     def at_rest(self) -> bool:
-        return bool(np.all(self.v == 0.0) and np.all(self.a == 0.0))
+        return not (self.v.any() or self.a.any())
