@@ -143,11 +143,11 @@ def test_reference_family_equals_references_at_every_match(panda_system):
         v0, a0 = (None, None) if moving is None else moving
         family = ReferenceFamily(sy, cands, 0.0, tip.p_world_tip, tip.n_world, v0_tip=v0, a0_tip=a0)
         pre = Prescreen(sy, sy.q_start)
-        keep = pre.family(family)
+        ratio = pre.family(family)
         for match in (1.0, *MATCH_LEVELS):
             want = references(sy, cands, 0.0, tip.p_world_tip, tip.n_world, match=match,
                               v0_tip=v0, a0_tip=a0)
             got = family.at(match)
             for a, b in zip(want[0] + want[1], got[0] + got[1]):
                 np.testing.assert_allclose(b, a, rtol=0, atol=1e-10)
-            assert np.array_equal(keep(match), pre.keep(want[0]))
+            assert np.array_equal(ratio(match) <= pre.bound, pre.keep(want[0]))

@@ -41,6 +41,7 @@ import numpy as np
 
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.state import BallState
+from paddlecatch.control import kernels as K
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.control.solve import SolverGains
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
@@ -195,15 +196,19 @@ def screen_system(system: CatchSystem) -> CatchSystem:
         controller=dataclasses.replace(system.controller, gains=gains))
 
 
-PRESCREEN_SLACK = 1.4  # a candidate is unrolled unless its estimate is this far past the limits (seen: true peak >= 0.8 x estimate)
+PRESCREEN_SLACK = 1.25  # a candidate is unrolled unless its estimate is this far past the margin (measured: what fits is at most 1.17x at the levels that decide)
 PRESCREEN_SAMPLES = 12  # samples of the stage-1 reference in the pruning test
 
 
 def prescreen_map(system: CatchSystem, q0: np.ndarray) -> np.ndarray:
     """(7, 3) ``P = D (J_v D)^+`` at ``q0``: tip velocity to the solver's joint velocity."""
-    _, _, J = system.kinematics.forward(np.asarray(q0, float)[None])
+    kin = system.kinematics
+    p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
+    K.fk_into(np.asarray(q0, float), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
+              kin.p_link7_tip, 1.0, K.new_work(), p, R, J)
     d = np.asarray(system.controller.gains.joint_scale, dtype=float)
-    return d[:, None] * np.linalg.pinv(J[0, :3] * d)
+    A = J[:3] * d  # full row rank away from singularities: A^+ = A^T (A A^T)^-1
+    return d[:, None] * np.linalg.solve(A @ A.T, A).T
 
 
 def _derivative_rows(n_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
@@ -261,9 +266,11 @@ class Prescreen:
                          np.max(np.abs(flat @ self._M2), axis=1) / T**2])
 
     def family(self, family: ReferenceFamily):
-        """``keep(match)`` for the family's spline at any match: :meth:`keep`, with the
-        products done once (the coefficients are linear in the match and the end
-        point; :class:`paddlecatch.planning.candidates.ReferenceFamily`)."""
+        """``ratio(match, rows)``: the worst of :meth:`ratios` for the family's spline
+        at any match (of ``rows``, default all), with the products done once (the
+        coefficients are linear in the match and the end point;
+        :class:`paddlecatch.planning.candidates.ReferenceFamily`). A candidate is
+        kept where ``ratio <= bound``."""
         start, motion, weight = family.coefficient_parts()
         B, K, _ = start.shape
         T = family.cands.t_c - family.t_start
@@ -273,14 +280,14 @@ class Prescreen:
         parts = [(start.reshape(B, -1) @ M, motion.reshape(B, -1) @ M, w_flat @ M, T**power)
                  for M, power in ((self._M1, 1), (self._M2, 2))]
 
-        def keep(match: float) -> np.ndarray:
-            p_tip = family.end(match)[1]
-            ok = np.ones(B, dtype=bool)
-            for base, slope, end, scale in parts:
-                ok &= np.max(np.abs(base + match * slope + p_tip @ end), axis=1) <= self.bound * scale
-            return ok
+        def ratio(match: float, rows: np.ndarray | None = None) -> np.ndarray:
+            rows = slice(None) if rows is None else rows
+            p_tip = family.end(match)[1][rows]
+            return np.maximum(*(
+                np.max(np.abs(base[rows] + match * slope[rows] + p_tip @ end), axis=1) / scale[rows]
+                for base, slope, end, scale in parts))
 
-        return keep
+        return ratio
 
     def keep(self, spline: InterceptSpline) -> np.ndarray:
         """(B,) the candidates whose estimates are within ``PRESCREEN_SLACK`` of the bound."""
@@ -367,22 +374,44 @@ def plan_realtime(
     return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
 
 
+PREDICT_EVERY = 4  # candidates sampled for the partial match's first guess of its level
+
+
 def _partial_match(problem: _Problem, strides, keep, counts):
     """The best partial match within the limits (see the module docstring), or None.
 
     Only candidates that leave at most ``planner.max_partial_mismatch`` of
     relative speed are considered.
 
-    Levels of :data:`MATCH_LEVELS` are tried best first; a level no candidate
-    survives :func:`prescreen` and the catch-again cap at costs no rollout, and
-    the pruning's estimate is close enough that the first level tried usually
-    is, or is next to, the answer.
+    The answer is the highest level of :data:`MATCH_LEVELS` with a candidate
+    that fits, and fitting gets easier as the match drops. The search starts at
+    a guess - the highest level at which some candidate's estimate
+    (:class:`Prescreen`, on every ``PREDICT_EVERY``-th candidate) is within the
+    margin itself - and climbs while the next level up has a plan, or descends
+    until one has: typically one level that fits and the one above that does
+    not. A level that no candidate survives the prescreen and the catch-again
+    cap at costs no rollout.
     """
     speed = np.linalg.norm(problem.cands.v_ball, axis=1)
     cap = problem.system.planner.max_partial_mismatch
-    prescreen = problem.prescreen.family(problem.family)
+    margin = problem.system.planner.limit_margin
+    ratio = problem.prescreen.family(problem.family)
+    bound = problem.prescreen.bound
+    n = len(speed)
 
-    def search_level(search: _Search):
+    def kept(match: float) -> np.ndarray:
+        # what would leave more relative speed than can be caught again is no option
+        ok = (1.0 - match) * speed <= cap
+        if ok.any():
+            ok[ok] = ratio(match, np.flatnonzero(ok)) <= bound
+        return ok
+
+    def search_level(i: int):
+        match = MATCH_LEVELS[i]
+        mask = kept(match)
+        if not mask.any():
+            return None
+        search = _Search(problem, match, follow_through=True, keep=mask)
         search.coarse_to_fine(strides, keep, speed)  # stage 1 alone
         counts[f"partial_{search.match:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
         # then stage 1 with the follow-through, least relative speed first
@@ -392,17 +421,23 @@ def _partial_match(problem: _Problem, strides, keep, counts):
             plan, _ = search.lazy_stage2(score=speed)
         return plan
 
-    # the levels some candidate survives at (the limits prune the high ones, the
-    # catch-again cap the low ones), best first, until one has a plan
-    for match in MATCH_LEVELS:
-        # what would leave more relative speed than can be caught again is no option
-        kept = (1.0 - match) * speed <= cap
-        if not kept.any():
-            continue
-        kept &= prescreen(match)
-        if not kept.any():
-            continue
-        plan = search_level(_Search(problem, match, follow_through=True, keep=kept))
+    sample = np.arange(0, n, PREDICT_EVERY)
+    guess = len(MATCH_LEVELS) - 1
+    for i, match in enumerate(MATCH_LEVELS):  # best first
+        rows = sample[(1.0 - match) * speed[sample] <= cap]
+        if len(rows) and np.min(ratio(match, rows)) <= margin:
+            guess = i
+            break
+    plan = search_level(guess)
+    if plan is not None:  # climb while the level above has a plan too
+        for i in range(guess - 1, -1, -1):
+            better = search_level(i)
+            if better is None:
+                break
+            plan = better
+        return plan
+    for i in range(guess + 1, len(MATCH_LEVELS)):  # descend until a level has one
+        plan = search_level(i)
         if plan is not None:
             return plan
     return None
