@@ -175,3 +175,25 @@ def test_bad_physics_parameters_name_the_field():
         PhysicsConfig(stickiness=-1.0)
     with pytest.raises(ConfigError, match="physics.ball_radius"):
         PhysicsConfig(ball_radius=float("nan"))
+
+
+@pytest.mark.parametrize("a_down, h", [(0.0, 0.12), (5.0, 0.12), (8.8, 0.05)])
+def test_a_face_giving_slower_than_gravity_meets_the_ball_at_the_analytic_speed(a_down, h):
+    """A ball released at rest h above a level face that accelerates downward at
+    a < g from rest reaches it with relative speed sqrt(2 (g - a) h) - the bound
+    behind "a soft catch needs the face to give faster than gravity"
+    (paddlecatch.robot.capability) - and bounces when that exceeds the stickiness."""
+    top0 = 0.5 + 0.0075
+    dt = CFG.dt
+    state = BallState.at([0.0, 0.0, top0 + R + h], [0.0, 0.0, 0.0])
+    for k in range(2000):
+        t = (k + 1) * dt  # the disc's state at the end of the step
+        disc = level_disc(z=0.5 - 0.5 * a_down * t * t, v=(0.0, 0.0, -a_down * t))
+        res = step_ball(state, disc, CFG)
+        state = res.state
+        if res.paddle_event != ContactEvent.NONE:
+            break
+    u_n = -res.u_paddle[2]
+    want = np.sqrt(2.0 * (CFG.gravity - a_down) * h)
+    assert u_n == pytest.approx(want, rel=0.02, abs=2 * CFG.gravity * dt)
+    assert (res.paddle_event == ContactEvent.BOUNCE) == (u_n > CFG.stickiness)
