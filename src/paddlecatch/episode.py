@@ -101,27 +101,32 @@ class Episode:
 
 
 class _Recorder:
-    def __init__(self, n: int) -> None:
-        self.n = 0
-        shapes = {
-            "t": (), "q": (7,), "dq": (7,), "tip_pos": (3,), "tip_vel": (3,), "tip_rot": (3, 3),
-            "ball_pos": (3,), "ball_vel": (3,), "ball_spin": (3,), "contact_velocity": (3,),
-            "contact_offset": (), "paddle_gap": (),
-        }
-        self.arrays = {k: np.zeros((n, *s)) for k, s in shapes.items()}
-        for name in ("phase", "paddle_event", "ground_event"):
-            self.arrays[name] = np.zeros(n, dtype=np.int8)
-        self.arrays["contact"] = np.zeros(n, dtype=bool)
+    """Rows of the episode, kept as lists (cheap per tick) and stacked at the end."""
+
+    SHAPES = {
+        "t": (), "q": (7,), "dq": (7,), "tip_pos": (3,), "tip_vel": (3,), "tip_rot": (3, 3),
+        "ball_pos": (3,), "ball_vel": (3,), "ball_spin": (3,), "contact_velocity": (3,),
+        "contact_offset": (), "paddle_gap": (),
+    }
+    DEFAULTS = {"phase": 0, "paddle_event": 0, "ground_event": 0, "contact": False,
+                "contact_velocity": np.zeros(3)}
+    DTYPES = {"phase": np.int8, "paddle_event": np.int8, "ground_event": np.int8,
+              "contact": bool}
+
+    def __init__(self) -> None:
+        self.rows: dict[str, list] = {k: [] for k in (*self.SHAPES, *self.DTYPES)}
 
     def add(self, **row) -> None:
-        for key, value in row.items():
-            self.arrays[key][self.n] = value
-        self.n += 1
+        for key, values in self.rows.items():
+            values.append(row[key] if key in row else self.DEFAULTS[key])
 
     def finish(self) -> dict[str, np.ndarray]:
-        out = {k: v[: self.n].copy() for k, v in self.arrays.items()}
-        for v in out.values():
-            v.setflags(write=False)
+        out = {}
+        for key, values in self.rows.items():
+            shape = self.SHAPES.get(key, ())
+            array = np.array(values, dtype=self.DTYPES.get(key, float)).reshape(len(values), *shape)
+            array.setflags(write=False)
+            out[key] = array
         return out
 
 
@@ -167,7 +172,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     steps = int(round(duration / dt))
     capacity = steps + (0 if max_duration is not None else
                         int(round(max_replans * (NO_PLAN_DURATION + 1.0) / dt)))
-    rec = _Recorder(capacity + 1)
+    rec = _Recorder()
     replans = []
     q = system.q_start.copy()
     arm = _fk(system, q, face[0])

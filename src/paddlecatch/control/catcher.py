@@ -376,8 +376,8 @@ class Catcher:
     def _watch_rest(self, t: float, arm: ArmKinematics, v_ball: np.ndarray) -> None:
         """Start the stop once the ball is at rest on a level paddle (or on timeout)."""
         ctrl = self.controller
-        tilt = np.arccos(np.clip(arm.R_world_face[0, 2, 2], -1.0, 1.0))
-        v_paddle_rel = np.linalg.norm(v_ball[0])
+        tilt = math.acos(min(max(float(arm.R_world_face[0, 2, 2]), -1.0), 1.0))
+        v_paddle_rel = _norm3(v_ball[0])
         at_rest = v_paddle_rel < ctrl.level_speed and tilt < ctrl.level_tilt
         if not at_rest:
             self.rest_since_t = None

@@ -15,6 +15,7 @@ Conventions (SI, world = robot base frame, z up, ground at z = 0):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -53,6 +54,20 @@ def face_rotation(R_world_tip: np.ndarray, face: int) -> np.ndarray:
     raise ValueError("face must be +1 (front) or -1 (back)")
 
 
+@functools.lru_cache(maxsize=8)
+def _urdf(paddle: PaddleGeometry) -> str:
+    return compose_urdf(paddle)
+
+
+@functools.lru_cache(maxsize=8)
+def _pin_model(paddle: PaddleGeometry) -> pin.Model:
+    model = pin.buildModelFromXML(_urdf(paddle))
+    names = tuple(model.names[1:])
+    if names != JOINT_NAMES:
+        raise RuntimeError(f"unexpected joints {names}")
+    return model
+
+
 @dataclass(frozen=True)
 class RobotModel:
     """Panda + paddle with Pinocchio kinematics.
@@ -68,15 +83,13 @@ class RobotModel:
     @cached_property
     def urdf(self) -> str:
         """The composed URDF (package:// mesh URIs)."""
-        return compose_urdf(self.paddle)
+        return _urdf(self.paddle)
 
     @cached_property
     def pin_model(self) -> pin.Model:
-        model = pin.buildModelFromXML(self.urdf)
-        names = tuple(model.names[1:])
-        if names != JOINT_NAMES:
-            raise RuntimeError(f"unexpected joints {names}")
-        return model
+        """The Pinocchio model (shared by every RobotModel with this paddle: a new
+        start pose does not rebuild it)."""
+        return _pin_model(self.paddle)
 
     @cached_property
     def tip_frame_id(self) -> int:
