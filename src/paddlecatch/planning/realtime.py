@@ -70,6 +70,7 @@ class _Problem:
         self.system, self.q0, self.t0, self.cands, self.family = system, q0, t0, cands, family
         self.dq0, self.ddq0 = dq0, ddq0
         self.screen = screen_system(system)
+        self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT)
         self.prescreen = Prescreen(system, q0) if system.profile.enforce_limits else None
 
 
@@ -86,7 +87,8 @@ class _Search:
         self.follow_through, self.match = follow_through, match
         self.system, self.q0, self.t0 = problem.system, problem.q0, problem.t0
         self.cands, self.dq0, self.ddq0 = problem.cands, problem.dq0, problem.ddq0
-        self.screen = problem.screen
+        # a partial match ranks by relative speed (exact), the screen only decides the limits
+        self.screen = problem.screen_partial if follow_through else problem.screen
         self.spline, self.ball_ref = problem.family.at(match)
         self.kappa = np.full(len(self.cands), np.nan)  # screened condition number; nan: not yet
         self.edge = np.zeros(len(self.cands), dtype=bool)  # screened within the limits' slack only
@@ -162,13 +164,14 @@ class _Search:
 
 
 SCREEN_DT = 0.005  # s: the screen's control step (5 ticks in one)
+PARTIAL_SCREEN_DT = 0.01  # s: the partial match's screen (peaks within 1.5 % above, 10 % below)
 SCREEN_LIMIT_SLACK = 1.03  # screened peak joint speed and acceleration: within 1.2 % of the 1 ms rollout's (measured)
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
-def screen_system(system: CatchSystem) -> CatchSystem:
-    """The closed loop the screen unrolls: the same controller at ``SCREEN_DT``
-    (its error gains scaled by dt / SCREEN_DT so a step corrects the same share
+def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
+    """The closed loop the screen unrolls: the same controller at ``dt`` [s]
+    (its error gains scaled by the 1 ms dt / dt so a step corrects the same share
     of the error), with tolerances that only reject gross failures.
 
     Its contact configuration gives the condition number to 0.3 % (median; 2 %
@@ -178,7 +181,7 @@ def screen_system(system: CatchSystem) -> CatchSystem:
     that verify the choice. Jerk at 5 ms is smoothed, so the screen
     underestimates it - it never rejects on jerk that the exact rollout allows.
     """
-    scale = system.physics.dt / SCREEN_DT
+    scale = system.physics.dt / dt
     gains = system.controller.gains
     gains = dataclasses.replace(gains, k_position=gains.k_position * scale,
                                 k_normal=gains.k_normal * scale)
@@ -192,7 +195,7 @@ def screen_system(system: CatchSystem) -> CatchSystem:
         contact_normal_error=p.contact_normal_error * SCREEN_TRACK_SLACK,
         min_disc_clearance=p.min_disc_clearance - 0.005)
     return dataclasses.replace(
-        system, physics=dataclasses.replace(system.physics, dt=SCREEN_DT), planner=planner,
+        system, physics=dataclasses.replace(system.physics, dt=dt), planner=planner,
         controller=dataclasses.replace(system.controller, gains=gains))
 
 
