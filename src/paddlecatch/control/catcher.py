@@ -17,6 +17,7 @@ against the numpy reference in :mod:`paddlecatch.control.references` and
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -112,6 +113,12 @@ class Catcher:
     @property
     def face(self) -> int:
         return 1 if self.targets is None else self.targets.face
+
+    @functools.cached_property
+    def _track_buffers(self) -> tuple:
+        """Scratch arrays of the tracking kernel (J5, e_p, e_n) and the joint scale."""
+        scale = np.asarray(self.controller.gains.joint_scale, dtype=float)
+        return np.empty((5, 7)), np.empty(3), np.empty(3), scale
 
     def tick(self, t: float, q: np.ndarray, arm: ArmKinematics, p_ball: np.ndarray,
              v_ball: np.ndarray) -> np.ndarray:
@@ -254,16 +261,9 @@ class Catcher:
             self.stop_started_t = t
             self.needs_replan = False
         # where the ball comes down to the face's height next (now, if it is on it)
-        z_ball = self._settle_z + self.standoff
-        g = -self.physics.g_world[2]
-        dz = p_ball[2] - z_ball
-        vx, vy, vz = float(v_ball[0]), float(v_ball[1]), float(v_ball[2])
-        t_land = 0.0 if dz <= 0.0 else (vz + math.sqrt(vz * vz + 2.0 * g * dz)) / g
-        k = self.SETTLE_TILT
-        n_d = np.array([[-k * vx, -k * vy, 1.0]])
-        n_d /= math.sqrt(1.0 + k * k * (vx * vx + vy * vy))
-        p_d = np.array([[p_ball[0] + t_land * vx, p_ball[1] + t_land * vy, self._settle_z]])
-        ref = TipReference(p_d, np.array([[vx, vy, 0.0]]), n_d, np.zeros((1, 3)))
+        ref = TipReference(*(np.empty((1, 3)) for _ in range(4)))
+        K.settle_into(p_ball, v_ball, self._settle_z, self.standoff, -self.physics.g_world[2],
+                      self.SETTLE_TILT, ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0])
         return self._track_reference(q, arm, ref, gain=self.SETTLE_GAIN) * self._stop_scale(t)
 
     def _follows_through(self, t, arm, p_ball, v_ball) -> bool:
@@ -295,11 +295,12 @@ class Catcher:
     def _track_reference(self, q, arm, ref: TipReference, gain: float | None = None) -> np.ndarray:
         g = self.controller.gains
         k_p, k_n = (g.k_position, g.k_normal) if gain is None else (gain, gain)
-        dq, J5, e_p, e_n = np.empty(7), np.empty((5, 7)), np.empty(3), np.empty(3)
+        dq = np.empty(7)
+        J5, e_p, e_n, joint_scale = self._track_buffers
         K.track_into(arm.p_world_tip[0], arm.R_world_face[0], arm.J_world_tip[0], q,
                      ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], self.q_rest,
                      self.length_scale, k_p, k_n, g.k_null, g.damping,
-                     np.asarray(g.joint_scale, dtype=float), self._work, J5, dq, e_p, e_n)
+                     joint_scale, self._work, J5, dq, e_p, e_n)
         return dq
 
     def _dq_tip(self, arm: ArmKinematics) -> np.ndarray:

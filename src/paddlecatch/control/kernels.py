@@ -218,6 +218,24 @@ def follow_through_into(t, dt, t_c, slowdown, p_c, v_c, a_c, n_c, standoff, p_d,
 
 
 @njit(**JIT)
+def settle_into(p_ball, v_ball, z_face, standoff, g, k_tilt, p_d, v_d, n_d, w_d):
+    """While a ball bounces itself out on a still face: the tip at height ``z_face``
+    under the point where the ball next comes down to the face (now, when it is
+    on it), moving with the ball's sideways velocity, the normal tilted against
+    it, ``n ~ (-k v_x, -k v_y, 1)`` (see ``Catcher._settle``)."""
+    vx, vy, vz = v_ball[0], v_ball[1], v_ball[2]
+    dz = p_ball[2] - (z_face + standoff)
+    t_land = 0.0 if dz <= 0.0 else (vz + np.sqrt(vz * vz + 2.0 * g * dz)) / g
+    p_d[0] = p_ball[0] + t_land * vx
+    p_d[1] = p_ball[1] + t_land * vy
+    p_d[2] = z_face
+    v_d[0], v_d[1], v_d[2] = vx, vy, 0.0
+    m = np.sqrt(1.0 + k_tilt * k_tilt * (vx * vx + vy * vy))
+    n_d[0], n_d[1], n_d[2] = -k_tilt * vx / m, -k_tilt * vy / m, 1.0 / m
+    w_d[0] = w_d[1] = w_d[2] = 0.0
+
+
+@njit(**JIT)
 def feedback_weight(tau, ramp):
     s = min(max(tau / max(ramp, 1e-9), 0.0), 1.0)
     return s**3 * (10 - 15 * s + 6 * s**2)
