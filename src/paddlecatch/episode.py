@@ -101,30 +101,28 @@ class Episode:
 
 
 class _Recorder:
-    """Rows of the episode, kept as lists (cheap per tick) and stacked at the end."""
+    """Rows of the episode, appended as tuples (cheap per tick) and stacked at the end."""
 
-    SHAPES = {
-        "t": (), "q": (7,), "dq": (7,), "tip_pos": (3,), "tip_vel": (3,), "tip_rot": (3, 3),
-        "ball_pos": (3,), "ball_vel": (3,), "ball_spin": (3,), "contact_velocity": (3,),
-        "contact_offset": (), "paddle_gap": (),
-    }
-    DEFAULTS = {"phase": 0, "paddle_event": 0, "ground_event": 0, "contact": False,
-                "contact_velocity": np.zeros(3)}
+    FIELDS = ("t", "q", "dq", "tip_pos", "tip_vel", "tip_rot", "ball_pos", "ball_vel",
+              "ball_spin", "phase", "contact", "paddle_event", "ground_event",
+              "contact_velocity", "contact_offset", "paddle_gap")
+    SHAPES = {"q": (7,), "dq": (7,), "tip_pos": (3,), "tip_vel": (3,), "tip_rot": (3, 3),
+              "ball_pos": (3,), "ball_vel": (3,), "ball_spin": (3,), "contact_velocity": (3,)}
     DTYPES = {"phase": np.int8, "paddle_event": np.int8, "ground_event": np.int8,
               "contact": bool}
 
     def __init__(self) -> None:
-        self.rows: dict[str, list] = {k: [] for k in (*self.SHAPES, *self.DTYPES)}
+        self.rows: list[tuple] = []
 
-    def add(self, **row) -> None:
-        for key, values in self.rows.items():
-            values.append(row[key] if key in row else self.DEFAULTS[key])
+    def add(self, *row) -> None:
+        """One row, in the order of ``FIELDS``."""
+        self.rows.append(row)
 
     def finish(self) -> dict[str, np.ndarray]:
         out = {}
-        for key, values in self.rows.items():
-            shape = self.SHAPES.get(key, ())
-            array = np.array(values, dtype=self.DTYPES.get(key, float)).reshape(len(values), *shape)
+        for key, values in zip(self.FIELDS, zip(*self.rows)):
+            array = np.array(values, dtype=self.DTYPES.get(key, float)).reshape(
+                len(values), *self.SHAPES.get(key, ()))
             array.setflags(write=False)
             out[key] = array
         return out
@@ -177,10 +175,9 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     q = system.q_start.copy()
     arm = _fk(system, q, face[0])
     paddle = system.robot.paddle
-    rec.add(t=0.0, q=q, dq=np.zeros(7), tip_pos=arm.p_world_tip[0], tip_vel=np.zeros(3),
-            tip_rot=arm.R_world_face[0], ball_pos=ball.p_world, ball_vel=ball.v_world,
-            ball_spin=ball.w_world, phase=int(catcher.phase), contact_offset=np.nan,
-            paddle_gap=np.inf)
+    rec.add(0.0, q, np.zeros(7), arm.p_world_tip[0], np.zeros(3), arm.R_world_face[0],
+            ball.p_world, ball.v_world, ball.w_world, int(catcher.phase), False, 0, 0,
+            np.zeros(3), np.nan, np.inf)
     k = 0
     while k < steps:
         t = k * dt
@@ -211,14 +208,11 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
         step = step_ball(ball, disc, physics)
         ball = step.state
         touching = step.paddle_gap_raw <= physics.contact_tolerance
-        rec.add(
-            t=(k + 1) * dt, q=q, dq=dq, tip_pos=arm.p_world_tip[0], tip_vel=v_tip,
-            tip_rot=arm.R_world_face[0], ball_pos=ball.p_world, ball_vel=ball.v_world,
-            ball_spin=ball.w_world, phase=int(catcher.phase), contact=touching,
-            paddle_event=int(step.paddle_event), ground_event=int(step.ground_event),
-            contact_velocity=step.u_paddle,
-            contact_offset=_offset(ball.p_world, disc) if touching else np.nan,
-            paddle_gap=step.paddle_gap_raw,
+        rec.add(  # in the order of _Recorder.FIELDS
+            (k + 1) * dt, q, dq, arm.p_world_tip[0], v_tip, arm.R_world_face[0], ball.p_world,
+            ball.v_world, ball.w_world, int(catcher.phase), touching, int(step.paddle_event),
+            int(step.ground_event), step.u_paddle,
+            _offset(ball.p_world, disc) if touching else np.nan, step.paddle_gap_raw,
         )
         k += 1
         if _finished(catcher, k * dt, system):

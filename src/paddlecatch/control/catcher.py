@@ -174,10 +174,8 @@ class Catcher:
             return
         if self.stop_started_t is not None or self._behaviour_t is not None:
             return  # letting go on purpose (drop / roll / toss), or stopping
-        rel = p_ball - arm.p_world_tip[0]
-        n = arm.R_world_face[0, :, 2]
-        gap = rel @ n - self.standoff
-        lateral = _norm3(rel - (rel @ n) * n)
+        height, lateral = K.face_offsets(p_ball, arm.p_world_tip[0], arm.R_world_face[0])
+        gap = height - self.standoff
         off = gap > self.SEPARATION_GAP or lateral > self.paddle_radius
         if gap <= self.physics.contact_tolerance and not off:
             self._touched = True
@@ -185,7 +183,7 @@ class Catcher:
         if self._separated_ticks >= self.SEPARATION_TICKS and self._touched:
             self._touched = False
             if self.phase == Phase.SETTLE and v_ball is not None:
-                up = (v_ball - self._dq_tip(arm)) @ n
+                up = (v_ball - self._dq_tip(arm)) @ arm.R_world_face[0, :, 2]
                 if up <= 0.0 or up * up / (-2.0 * self.physics.g_world[2]) < self.SETTLE_HOP:
                     return
             self.needs_replan = True
@@ -212,10 +210,9 @@ class Catcher:
         self.phase = Phase.INTERCEPT if t < targets.t_c else Phase.DECELERATE
 
     def _on_face(self, arm: ArmKinematics, p_ball: np.ndarray) -> bool:
-        rel = p_ball - arm.p_world_tip[0]
-        n = arm.R_world_face[0, :, 2]
-        return bool(rel @ n - self.standoff <= self.physics.contact_tolerance
-                    and _norm3(rel - (rel @ n) * n) <= self.paddle_radius)
+        height, lateral = K.face_offsets(p_ball, arm.p_world_tip[0], arm.R_world_face[0])
+        return (height - self.standoff <= self.physics.contact_tolerance
+                and lateral <= self.paddle_radius)
 
     def _anchor(self, t: float, arm: ArmKinematics, p_ball: np.ndarray, v_ball: np.ndarray) -> None:
         """Restart the stage-2 ball reference from the ball's measured state at t."""

@@ -218,6 +218,17 @@ def follow_through_into(t, dt, t_c, slowdown, p_c, v_c, a_c, n_c, standoff, p_d,
 
 
 @njit(**JIT)
+def face_offsets(p_ball, p_tip, R_face):
+    """The ball centre against the face: its height above the face plane along the
+    normal (R_face's z column) and its distance from the normal axis [m]."""
+    r0, r1, r2 = p_ball[0] - p_tip[0], p_ball[1] - p_tip[1], p_ball[2] - p_tip[2]
+    n0, n1, n2 = R_face[0, 2], R_face[1, 2], R_face[2, 2]
+    h = r0 * n0 + r1 * n1 + r2 * n2
+    l0, l1, l2 = r0 - h * n0, r1 - h * n1, r2 - h * n2
+    return h, np.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
+
+
+@njit(**JIT)
 def settle_into(p_ball, v_ball, z_face, standoff, g, k_tilt, p_d, v_d, n_d, w_d):
     """While a ball bounces itself out on a still face: the tip at height ``z_face``
     under the point where the ball next comes down to the face (now, when it is

@@ -88,8 +88,8 @@ class JointLimiter:
         out, acc = np.empty(7), np.empty(7)
         limit_command(np.asarray(dq_des, float), np.asarray(q, float), self.v, self.a, self.lim,
                       self.dt, out, acc)
-        self.v, self.a = out, acc
-        return out.copy()
+        self.v, self.a = out, acc  # replaced, never changed in place: no copy needed
+        return out
 
     @property
     def at_rest(self) -> bool:
