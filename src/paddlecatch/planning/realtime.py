@@ -72,6 +72,8 @@ class _Problem:
         self.screen = screen_system(system)
         self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT)
         self.prescreen = Prescreen(system, q0) if system.profile.enforce_limits else None
+        # the prescreen's estimate at any match, its products done once for the plan
+        self.ratio = None if self.prescreen is None else self.prescreen.family(family)
 
 
 class _Search:
@@ -89,13 +91,27 @@ class _Search:
         self.cands, self.dq0, self.ddq0 = problem.cands, problem.dq0, problem.ddq0
         # a partial match ranks by relative speed (exact), the screen only decides the limits
         self.screen = problem.screen_partial if follow_through else problem.screen
-        self.spline, self.ball_ref = problem.family.at(match)
         self.kappa = np.full(len(self.cands), np.nan)  # screened condition number; nan: not yet
         self.edge = np.zeros(len(self.cands), dtype=bool)  # screened within the limits' slack only
         self.tried = np.zeros(len(self.cands), dtype=bool)  # verified by a whole 1 ms rollout
         if problem.prescreen is not None:  # candidates no motion within the limits can reach
-            keep = problem.prescreen.keep(self.spline) if keep is None else keep
+            keep = problem.ratio(match) <= problem.prescreen.bound if keep is None else keep
             self.kappa[~keep] = np.inf
+        self._family = problem.family
+        self._references = None
+
+    @property
+    def spline(self) -> InterceptSpline:
+        """The candidates' stage-1 splines at this match (built when first needed:
+        a level the prescreen empties needs none)."""
+        if self._references is None:
+            self._references = self._family.at(self.match)
+        return self._references[0]
+
+    @property
+    def ball_ref(self) -> BallStopReference:
+        self.spline  # noqa: B018 (builds both)
+        return self._references[1]
 
     def rollout(self, rows, stage1_only, system=None):
         system = self.system if system is None else system
@@ -169,6 +185,9 @@ SCREEN_LIMIT_SLACK = 1.03  # screened peak joint speed and acceleration: within 
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
+_SCREENS: dict[tuple[int, float], tuple] = {}  # (id(system), dt) -> (system, its screen)
+
+
 def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
     """The closed loop the screen unrolls: the same controller at ``dt`` [s]
     (its error gains scaled by the 1 ms dt / dt so a step corrects the same share
@@ -181,6 +200,11 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
     that verify the choice. Jerk at 5 ms is smoothed, so the screen
     underestimates it - it never rejects on jerk that the exact rollout allows.
     """
+    entry = _SCREENS.get((id(system), dt))
+    if entry is not None and entry[0] is system:
+        return entry[1]
+    if len(_SCREENS) > 64:
+        _SCREENS.clear()
     scale = system.physics.dt / dt
     gains = system.controller.gains
     gains = dataclasses.replace(gains, k_position=gains.k_position * scale,
@@ -194,9 +218,11 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
         contact_velocity_error=p.contact_velocity_error * SCREEN_TRACK_SLACK**2,
         contact_normal_error=p.contact_normal_error * SCREEN_TRACK_SLACK,
         min_disc_clearance=p.min_disc_clearance - 0.005)
-    return dataclasses.replace(
+    screen = dataclasses.replace(
         system, physics=dataclasses.replace(system.physics, dt=dt), planner=planner,
         controller=dataclasses.replace(system.controller, gains=gains))
+    _SCREENS[(id(system), dt)] = (system, screen)
+    return screen
 
 
 PRESCREEN_SLACK = 1.25  # a candidate is unrolled unless its estimate is this far past the margin (measured: what fits is at most 1.17x at the levels that decide)
@@ -268,26 +294,27 @@ class Prescreen:
         return np.stack([np.max(np.abs(flat @ self._M1), axis=1) / T,
                          np.max(np.abs(flat @ self._M2), axis=1) / T**2])
 
-    def family(self, family: ReferenceFamily):
-        """``ratio(match, rows)``: the worst of :meth:`ratios` for the family's spline
-        at any match (of ``rows``, default all), with the products done once (the
-        coefficients are linear in the match and the end point;
+    def family(self, family: ReferenceFamily, rows: np.ndarray | None = None):
+        """``ratio(match)``: the worst of :meth:`ratios` for the family's spline at any
+        match (of the candidates ``rows``, default all), with the products done once
+        (the coefficients are linear in the match and the end point;
         :class:`paddlecatch.planning.candidates.ReferenceFamily`). A candidate is
         kept where ``ratio <= bound``."""
+        rows = slice(None) if rows is None else rows
         start, motion, weight = family.coefficient_parts()
+        start, motion = start[rows], motion[rows]
         B, K, _ = start.shape
-        T = family.cands.t_c - family.t_start
+        T = (family.cands.t_c - family.t_start)[rows]
         w_flat = np.zeros((3, 3 * K))  # p_tip (B, 3) -> its part of the flat coefficients
         for x in range(3):
             w_flat[x, x::3] = weight
         parts = [(start.reshape(B, -1) @ M, motion.reshape(B, -1) @ M, w_flat @ M, T**power)
                  for M, power in ((self._M1, 1), (self._M2, 2))]
 
-        def ratio(match: float, rows: np.ndarray | None = None) -> np.ndarray:
-            rows = slice(None) if rows is None else rows
+        def ratio(match: float) -> np.ndarray:
             p_tip = family.end(match)[1][rows]
             return np.maximum(*(
-                np.max(np.abs(base[rows] + match * slope[rows] + p_tip @ end), axis=1) / scale[rows]
+                np.max(np.abs(base + match * slope + p_tip @ end), axis=1) / scale
                 for base, slope, end, scale in parts))
 
         return ratio
@@ -398,7 +425,7 @@ def _partial_match(problem: _Problem, strides, keep, counts):
     speed = np.linalg.norm(problem.cands.v_ball, axis=1)
     cap = problem.system.planner.max_partial_mismatch
     margin = problem.system.planner.limit_margin
-    ratio = problem.prescreen.family(problem.family)
+    ratio = problem.ratio
     bound = problem.prescreen.bound
     n = len(speed)
 
@@ -406,7 +433,7 @@ def _partial_match(problem: _Problem, strides, keep, counts):
         # what would leave more relative speed than can be caught again is no option
         ok = (1.0 - match) * speed <= cap
         if ok.any():
-            ok[ok] = ratio(match, np.flatnonzero(ok)) <= bound
+            ok &= ratio(match) <= bound
         return ok
 
     def search_level(i: int):
@@ -425,10 +452,11 @@ def _partial_match(problem: _Problem, strides, keep, counts):
         return plan
 
     sample = np.arange(0, n, PREDICT_EVERY)
+    sample_ratio = problem.prescreen.family(problem.family, sample)
     guess = len(MATCH_LEVELS) - 1
     for i, match in enumerate(MATCH_LEVELS):  # best first
-        rows = sample[(1.0 - match) * speed[sample] <= cap]
-        if len(rows) and np.min(ratio(match, rows)) <= margin:
+        capped = (1.0 - match) * speed[sample] <= cap
+        if capped.any() and np.min(sample_ratio(match)[capped]) <= margin:
             guess = i
             break
     plan = search_level(guess)
