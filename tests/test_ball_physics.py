@@ -197,3 +197,32 @@ def test_a_face_giving_slower_than_gravity_meets_the_ball_at_the_analytic_speed(
     want = np.sqrt(2.0 * (CFG.gravity - a_down) * h)
     assert u_n == pytest.approx(want, rel=0.02, abs=2 * CFG.gravity * dt)
     assert (res.paddle_event == ContactEvent.BOUNCE) == (u_n > CFG.stickiness)
+
+
+@pytest.mark.parametrize("slip", [0.3, 0.5, 0.8])
+def test_a_ball_sliding_in_over_the_rim_at_its_apex_grazes_the_edge_and_bounces(slip):
+    """A level face waiting at a lob's apex height, the ball arriving sideways at
+    ``slip`` to land 2 mm inside the rim with no normal speed (its apex there): rising
+    to that height beside the disc, it first touches the disc's edge, early, and that
+    contact bounces - a side landing is no way around a face that cannot give."""
+    R_disc, half, inset, T = 0.09, 0.0075, 0.002, 0.2
+    z_face = 1.0
+
+    def ball_at(t):  # t relative to the planned landing, apex there
+        p = [-(R_disc - inset) + slip * t, 0.0, z_face + half + R - 0.5 * CFG.gravity * t * t]
+        return np.array(p), np.array([slip, 0.0, -CFG.gravity * t])
+
+    state = BallState.at(*ball_at(-T))
+    disc = Disc(np.array([0.0, 0.0, z_face]), np.eye(3), np.zeros(3), np.zeros(3), R_disc,
+                2 * half, 0.7, 0.0)
+    first = None
+    for k in range(int(T / CFG.dt) + 50):
+        res = step_ball(state, disc, CFG)
+        state = res.state
+        if res.paddle_event != ContactEvent.NONE:
+            first = (-T + (k + 1) * CFG.dt, res.paddle_event)
+            break
+    assert first is not None
+    t_first, event = first
+    assert t_first < -0.005  # before the planned landing: the edge, not the face
+    assert event == ContactEvent.BOUNCE
