@@ -193,6 +193,7 @@ class ReferenceFamily:
         B = len(cands)
         moving = v0_tip is not None
         self.cands, self.standoff = cands, system.standoff
+        self._ends: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self.t_start = np.full(B, float(t0)) if moving else start_times(system, cands, t0, p0_tip)
         T = cands.t_c - self.t_start
         z = np.zeros((B, 3))
@@ -213,10 +214,12 @@ class ReferenceFamily:
         cands = self.cands
         if match >= 1.0:
             return cands.n_c, cands.p_tip
-        # the less of the ball's velocity the paddle takes, the less it turns toward
-        # the catching normal (a plain block keeps its face where it is)
-        n_c = normalize(match * cands.n_c + (1.0 - match) * self.n_start)
-        return n_c, cands.p_ball - self.standoff * n_c
+        if match not in self._ends:
+            # the less of the ball's velocity the paddle takes, the less it turns toward
+            # the catching normal (a plain block keeps its face where it is)
+            n_c = normalize(match * cands.n_c + (1.0 - match) * self.n_start)
+            self._ends[match] = (n_c, cands.p_ball - self.standoff * n_c)
+        return self._ends[match]
 
     def coefficient_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The spline's coefficients (B, 8, 3) at ``match`` are

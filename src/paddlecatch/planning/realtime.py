@@ -38,6 +38,7 @@ import dataclasses
 import time
 
 import numpy as np
+from numba import njit
 
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.state import BallState
@@ -51,6 +52,7 @@ from paddlecatch.planning.intercept import PlanResult, _reason, accept, limit_ra
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.robot.kinematics import condition_numbers
 from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
+from paddlecatch.robot.model import TipPose
 from paddlecatch.robot.profiles import get_profile
 
 LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
@@ -221,12 +223,23 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
     screen = dataclasses.replace(
         system, physics=dataclasses.replace(system.physics, dt=dt), planner=planner,
         controller=dataclasses.replace(system.controller, gains=gains))
+    # the same robot: share its kinematics and length scale (cached properties)
+    screen.__dict__.update(kinematics=system.kinematics, length_scale=system.length_scale)
     _SCREENS[(id(system), dt)] = (system, screen)
     return screen
 
 
 PRESCREEN_SLACK = 1.25  # a candidate is unrolled unless its estimate is this far past the margin (measured: what fits is at most 1.17x at the levels that decide)
 PRESCREEN_SAMPLES = 12  # samples of the stage-1 reference in the pruning test
+
+
+def _tip_pose(system: CatchSystem, q: np.ndarray) -> TipPose:
+    """The front face's pose at ``q`` from the compiled kinematics (as ``robot.tip_pose``)."""
+    kin = system.kinematics
+    p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
+    K.fk_into(np.asarray(q, float), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
+              kin.p_link7_tip, 1.0, K.new_work(), p, R, J)
+    return TipPose(p, R)
 
 
 def prescreen_map(system: CatchSystem, q0: np.ndarray) -> np.ndarray:
@@ -258,6 +271,23 @@ def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> n
 def prescreen_ratios(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> np.ndarray:
     """(2, B) estimated peak joint speed and acceleration over the limits: :meth:`Prescreen.ratios`."""
     return Prescreen(system, q0).ratios(spline)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
+def _worst_ratio(base1, slope1, end1, scale1, base2, slope2, end2, scale2, p_tip, match, out):
+    """out[b] = max over the samples and joints of |base + match slope + p_tip end| / scale,
+    for both kinds (speed, acceleration): :meth:`Prescreen.family` without temporaries."""
+    for b in range(base1.shape[0]):
+        p0, p1, p2 = p_tip[b, 0], p_tip[b, 1], p_tip[b, 2]
+        worst = 0.0
+        for base, slope, end, scale in ((base1, slope1, end1, scale1),
+                                        (base2, slope2, end2, scale2)):
+            m = 0.0
+            for c in range(base.shape[1]):
+                v = base[b, c] + match * slope[b, c] + p0 * end[0, c] + p1 * end[1, c] + p2 * end[2, c]
+                m = max(m, abs(v))
+            worst = max(worst, m / scale[b])
+        out[b] = worst
 
 
 class Prescreen:
@@ -311,11 +341,16 @@ class Prescreen:
         parts = [(start.reshape(B, -1) @ M, motion.reshape(B, -1) @ M, w_flat @ M, T**power)
                  for M, power in ((self._M1, 1), (self._M2, 2))]
 
+        (b1, s1, e1, t1), (b2, s2, e2, t2) = parts
+        memo: dict[float, np.ndarray] = {}
+
         def ratio(match: float) -> np.ndarray:
-            p_tip = family.end(match)[1][rows]
-            return np.maximum(*(
-                np.max(np.abs(base + match * slope + p_tip @ end), axis=1) / scale
-                for base, slope, end, scale in parts))
+            if match not in memo:
+                p_tip = np.ascontiguousarray(family.end(match)[1][rows])
+                out = np.empty(B)
+                _worst_ratio(b1, s1, e1, t1, b2, s2, e2, t2, p_tip, float(match), out)
+                memo[match] = out
+            return memo[match]
 
         return ratio
 
@@ -361,7 +396,7 @@ def plan_realtime(
     q0 = system.q_start if q_now is None else np.asarray(q_now, float)
     moving = dq_now is not None
     path = predict_flight_fast(ball, system.planner.horizon, system.physics)
-    tip0 = system.robot.tip_pose(q0)
+    tip0 = _tip_pose(system, q0)
     cset = make_candidates(system, path, t_now, t_now, n0=tip0.n_world, face=face,
                            min_lead_time=REPLAN_MIN_LEAD if moving else None)
     cands = cset.candidates
