@@ -33,12 +33,12 @@ from paddlecatch.planning.system import CatchSystem
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
     hold_time, disc_radius, stage1_only, skip_wait, follow, abort_lim, d_joint, dq_init, ddq_init,
-    t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c,
+    t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c, rows,
 ):
     Rp, pp, R7, p7 = kin
     k_p, k_n, k_0, mu = gains
     k_bp, k_bd, f_min, ramp, max_rate = ball_gains
-    B = len(t_c)
+    B = len(rows)
     max_pos = np.zeros(B)
     max_nrm = np.zeros(B)
     c_pos = np.full(B, np.inf)
@@ -52,6 +52,7 @@ def _rollouts(
     max_acc = np.zeros((B, 7))
     max_jrk = np.zeros((B, 7))
     for b in prange(B):
+        i = rows[b]  # the candidate this row unrolls
         work = K.new_work()
         q = q0.copy()
         q_c[b] = q0
@@ -61,30 +62,30 @@ def _rollouts(
         p_ref, v_ref, a_ref = np.empty(3), np.empty(3), np.empty(3)
         v_spline_c = np.empty(3)
         dq_prev, acc_prev = dq_init.copy(), ddq_init.copy()
-        n_prev = n_c[b].copy()
+        n_prev = n_c[i].copy()
         p_prev = np.zeros(3)
         v_cmd_prev = np.zeros(3)
         n_cmd_prev = np.zeros(3)
-        k_contact = int(np.rint((t_c[b] - t_start) / dt))
-        tail = slowdown[b] if follow else slowdown[b] + hold_time  # a follow-through ends at rest
+        k_contact = int(np.rint((t_c[i] - t_start) / dt))
+        tail = slowdown[i] if follow else slowdown[i] + hold_time  # a follow-through ends at rest
         k_end = k_contact if stage1_only else k_contact + int(np.rint(tail / dt))
-        k_begin = max(0, int(np.floor((t0[b] - t_start) / dt)) - 1) if skip_wait else 0
-        K.spline_at_into(t_c[b], t0[b], t_c[b], coeffs[b], n0[b], axis[b], angle[b],
+        k_begin = max(0, int(np.floor((t0[i] - t_start) / dt)) - 1) if skip_wait else 0
+        K.spline_at_into(t_c[i], t0[i], t_c[i], coeffs[i], n0[i], axis[i], angle[i],
                          p_d, v_spline_c, n_d, w_d)
         for k in range(k_begin, k_end + 1):
             t = t_start + k * dt
-            K.fk_into(q, Rp, pp, R7, p7, face[b], work, p_tip, R_face, J)
+            K.fk_into(q, Rp, pp, R7, p7, face[i], work, p_tip, R_face, J)
             if k < k_contact:
-                K.spline_into(t, dt, t0[b], t_c[b], coeffs[b], n0[b], axis[b], angle[b],
+                K.spline_into(t, dt, t0[i], t_c[i], coeffs[i], n0[i], axis[i], angle[i],
                               p_d, v_d, n_d, w_d)
             elif follow:  # partial match: the tip follows through along the stopping path
-                K.follow_through_into(t, dt, t_c[b], slowdown[b], p_c[b], v_c[b], a_c[b], n_c[b],
+                K.follow_through_into(t, dt, t_c[i], slowdown[i], p_c[i], v_c[i], a_c[i], n_c[i],
                                       standoff, p_d, v_d, n_d, w_d)
             else:
-                K.stop_into(t, t_c[b], slowdown[b], p_c[b], v_c[b], a_c[b], p_ref, v_ref, a_ref)
-                K.decelerate_into(p_ref, v_ref, p_ref, v_ref, a_ref, n_c[b], n_prev, g_world,
+                K.stop_into(t, t_c[i], slowdown[i], p_c[i], v_c[i], a_c[i], p_ref, v_ref, a_ref)
+                K.decelerate_into(p_ref, v_ref, p_ref, v_ref, a_ref, n_c[i], n_prev, g_world,
                                   standoff, dt, k_bp, k_bd, f_min,
-                                  K.feedback_weight(t - t_c[b], ramp), max_rate, p_d, v_d, n_d, w_d)
+                                  K.feedback_weight(t - t_c[i], ramp), max_rate, p_d, v_d, n_d, w_d)
                 n_prev[:] = n_d
             K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
                          k_p, k_n, k_0, mu, d_joint, work, J5, dq, e_p, e_n)
@@ -152,6 +153,7 @@ def fast_rollout(
     dq0: np.ndarray | None = None,
     ddq0: np.ndarray | None = None,
     follow_through: bool = False,
+    rows: np.ndarray | None = None,
 ) -> RolloutResult:
     """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result).
 
@@ -161,6 +163,8 @@ def fast_rollout(
     ``follow_through``: after t_c the tip follows through along the (scaled)
     stopping path with the contact normal held, instead of stage 2 - what the
     catcher does after a partial match (:func:`paddlecatch.control.kernels.follow_through_into`).
+    ``rows``: unroll only these candidates (indices into ``face``, ``spline`` and
+    ``ball_ref``); the result then has one row per index.
     """
     ctrl, gains = system.controller, system.controller.gains
     kin = system.kinematics
@@ -181,5 +185,6 @@ def fast_rollout(
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),
+        np.arange(len(spline.t_c)) if rows is None else np.ascontiguousarray(rows, dtype=np.int64),
     )
     return RolloutResult(*out)

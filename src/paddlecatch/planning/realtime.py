@@ -117,10 +117,9 @@ class _Search:
 
     def rollout(self, rows, stage1_only, system=None):
         system = self.system if system is None else system
-        sp, br = _subset(self.spline, self.ball_ref, rows)
-        result = fast_rollout(system, self.q0, self.t0, self.cands.face[rows], sp, br,
-                              stage1_only=stage1_only, dq0=self.dq0, ddq0=self.ddq0,
-                              follow_through=self.follow_through)
+        result = fast_rollout(system, self.q0, self.t0, self.cands.face, self.spline,
+                              self.ball_ref, stage1_only=stage1_only, dq0=self.dq0,
+                              ddq0=self.ddq0, follow_through=self.follow_through, rows=rows)
         ok = np.ones(len(rows), dtype=bool)
         checks = accept(system, result, stage1_only=stage1_only)
         if self.follow_through:
