@@ -95,6 +95,8 @@ class _Search:
         self.screen = problem.screen_partial if follow_through else problem.screen
         self.kappa = np.full(len(self.cands), np.nan)  # screened condition number; nan: not yet
         self.edge = np.zeros(len(self.cands), dtype=bool)  # screened within the limits' slack only
+        self.peak = np.full(len(self.cands), np.nan)  # screened peak speed / acceleration ratio
+        self.over = np.zeros(len(self.cands), dtype=bool)  # the screen stopped it at the limits
         self.tried = np.zeros(len(self.cands), dtype=bool)  # verified by a whole 1 ms rollout
         if problem.prescreen is not None:  # candidates no motion within the limits can reach
             keep = problem.ratio(match) <= problem.prescreen.bound if keep is None else keep
@@ -140,9 +142,11 @@ class _Search:
             kappa[ok] = condition_numbers(result.J_task_contact[ok], self.system.length_scale)
         self.kappa[rows] = kappa
         if self.system.profile.enforce_limits:
+            peak = np.max(limit_ratios(self.system, result)[:, :2], axis=1)
+            self.peak[rows] = peak
+            self.over[rows] = ~np.isfinite(result.contact_position_error)  # stopped early
             # past the limit margin itself (within the screen's slack): verified last
-            self.edge[rows] = np.max(limit_ratios(self.system, result)[:, :2], axis=1) > \
-                self.system.planner.limit_margin
+            self.edge[rows] = peak > self.system.planner.limit_margin
 
     def coarse_to_fine(self, strides, keep, score) -> None:
         n = len(self.cands)
@@ -439,6 +443,7 @@ def plan_realtime(
 
 
 PREDICT_EVERY = 4  # candidates sampled for the partial match's first guess of its level
+CLIMB_SLACK = 1.15  # a climb screens what its corrected estimate puts within this of the margin
 
 
 def _partial_match(problem: _Problem, strides, keep, counts):
@@ -470,11 +475,23 @@ def _partial_match(problem: _Problem, strides, keep, counts):
             ok &= ratio(match) <= bound
         return ok
 
-    def search_level(i: int):
+    def search_level(i: int, below: _Search | None = None):
+        """The plan at level ``i`` (or None) and its search. ``below``: the search of
+        the level under it, which had a plan - a climb: what the screen stopped at
+        the limits there cannot fit here (more velocity to match asks more of every
+        joint), and the rest is screened only if its estimate, corrected by the
+        screen's own ratio to the estimate below (interpolated along the path),
+        is within ``CLIMB_SLACK`` of the margin."""
         match = MATCH_LEVELS[i]
         mask = kept(match)
+        if below is not None and mask.any():
+            mask &= ~below.over
+            done = np.flatnonzero(np.isfinite(below.peak) & ~below.over)
+            if len(done) >= 2:
+                factor = np.interp(np.arange(n), done, below.peak[done] / ratio(below.match)[done])
+                mask &= factor * ratio(match) <= CLIMB_SLACK * margin
         if not mask.any():
-            return None
+            return None, None
         search = _Search(problem, match, follow_through=True, keep=mask)
         search.coarse_to_fine(strides, keep, speed)  # stage 1 alone
         counts[f"partial_{search.match:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
@@ -483,7 +500,7 @@ def _partial_match(problem: _Problem, strides, keep, counts):
         if plan is None and np.isnan(search.kappa).any():  # no level dismissed on a shortcut
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
             plan, _ = search.lazy_stage2(score=speed)
-        return plan
+        return plan, search
 
     sample = np.arange(0, n, PREDICT_EVERY)
     sample_ratio = problem.prescreen.family(problem.family, sample)
@@ -493,16 +510,16 @@ def _partial_match(problem: _Problem, strides, keep, counts):
         if capped.any() and np.min(sample_ratio(match)[capped]) <= margin:
             guess = i
             break
-    plan = search_level(guess)
+    plan, search = search_level(guess)
     if plan is not None:  # climb while the level above has a plan too
         for i in range(guess - 1, -1, -1):
-            better = search_level(i)
+            better, above = search_level(i, below=search)
             if better is None:
                 break
-            plan = better
+            plan, search = better, above
         return plan
     for i in range(guess + 1, len(MATCH_LEVELS)):  # descend until a level has one
-        plan = search_level(i)
+        plan, _ = search_level(i)
         if plan is not None:
             return plan
     return None
