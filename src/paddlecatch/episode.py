@@ -144,12 +144,26 @@ def _targets(plan: PlanResult) -> CatchTargets | None:
     return CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref, p.match)
 
 
+_POSED: dict[tuple, tuple] = {}  # (id(system), q_start) -> (system, the posed system)
+
+
 def with_start_pose(system: CatchSystem, scenario: Scenario) -> CatchSystem:
-    """``system`` with the arm starting where ``scenario`` says (unchanged if it does not)."""
+    """``system`` with the arm starting where ``scenario`` says (unchanged if it does not).
+
+    The same pose gives the same system object (so what it caches - kinematics,
+    length scale, the planner's screens - is built once for many throws)."""
     if scenario.q_start is None or np.array_equal(scenario.q_start, system.q_start):
         return system
+    key = (id(system), tuple(float(x) for x in scenario.q_start))
+    entry = _POSED.get(key)
+    if entry is not None and entry[0] is system:
+        return entry[1]
+    if len(_POSED) > 64:
+        _POSED.clear()
     robot = dataclasses.replace(system.robot, q_start=np.array(scenario.q_start, dtype=float))
-    return dataclasses.replace(system, robot=robot)
+    posed = dataclasses.replace(system, robot=robot)
+    _POSED[key] = (system, posed)
+    return posed
 
 
 def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None) -> Episode:
