@@ -115,6 +115,13 @@ class Catcher:
         return 1 if self.targets is None else self.targets.face
 
     @functools.cached_property
+    def _ref_buffers(self) -> tuple[TipReference, tuple, tuple]:
+        """The tick's reference (batch of one), the (3,) views the kernels fill, and the
+        ball's planned state (p, v, a): reused every tick, never kept."""
+        ref = TipReference(*(np.empty((1, 3)) for _ in range(4)))
+        return ref, tuple(x[0] for x in ref), tuple(np.empty(3) for _ in range(3))
+
+    @functools.cached_property
     def _track_buffers(self) -> tuple:
         """Scratch arrays of the tracking kernel (J5, e_p, e_n) and the joint scale."""
         scale = np.asarray(self.controller.gains.joint_scale, dtype=float)
@@ -345,15 +352,14 @@ class Catcher:
     def _reference(self, t: float, arm: ArmKinematics, p_ball, v_ball) -> TipReference:
         """The tick's tip reference, from the compiled kernels (batch-of-one arrays)."""
         dt = self.physics.dt
-        out = tuple(np.empty(3) for _ in range(4))
+        ref, out, ball_ref = self._ref_buffers
         if self.phase == Phase.INTERCEPT:
             sp = self.targets.spline
             K.spline_into(t, dt, sp.t0[0], sp.t_c[0], sp.coeffs[0], sp.n0[0], sp.axis[0],
                           sp.angle[0], *out)
-            return TipReference(*(x[None] for x in out))
+            return ref
         ctrl = self.controller
         br = self.targets.ball_ref
-        ball_ref = tuple(np.empty(3) for _ in range(3))
         K.stop_into(t, br.t_c[0], br.slowdown[0], br.p_c[0], br.v_c[0], br.a_c[0], *ball_ref)
         if self.phase == Phase.LEVEL_AND_HOLD and ctrl.after in ("roll", "toss"):
             special = self._behaviour_reference(t, arm, p_ball[None], v_ball[None],
@@ -365,8 +371,7 @@ class Catcher:
             self.standoff, dt, ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor,
             K.feedback_weight(t - self.targets.t_c, ctrl.feedback_ramp), ctrl.max_normal_rate, *out,
         )
-        ref = TipReference(*(x[None] for x in out))
-        self._n_prev = ref.n_d
+        self._n_prev = ref.n_d.copy()
         if self.phase == Phase.LEVEL_AND_HOLD and self.stop_started_t is None:
             self._watch_rest(t, arm, v_ball[None])
         return ref
