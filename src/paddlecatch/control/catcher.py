@@ -252,22 +252,19 @@ class Catcher:
         stops."""
         if self._settle_z is None:
             self._settle_z = float(arm.p_world_tip[0, 2])
-        n = arm.R_world_face[0, :, 2]
-        on_face = self._on_face(arm, p_ball)
         ctrl = self.controller
-        v_rel = v_ball - self._dq_tip(arm)
-        tilt = math.acos(min(max(float(n[2]), -1.0), 1.0))
-        at_rest = (on_face and _norm3(v_rel) < ctrl.level_speed
-                   and tilt < self.SETTLE_LEVEL_TILT)
+        tilt = math.acos(min(max(float(arm.R_world_face[0, 2, 2]), -1.0), 1.0))
+        at_rest = (tilt < self.SETTLE_LEVEL_TILT and self._on_face(arm, p_ball)
+                   and _norm3(v_ball - self._dq_tip(arm)) < ctrl.level_speed)
         self._settled_ticks = self._settled_ticks + 1 if at_rest else 0
         if self._settled_ticks * self.physics.dt >= ctrl.level_hold and self.stop_started_t is None:
             # at rest on a level face: stop, as after any catch
             self.stop_started_t = t
             self.needs_replan = False
         # where the ball comes down to the face's height next (now, if it is on it)
-        ref = TipReference(*(np.empty((1, 3)) for _ in range(4)))
+        ref, out, _ = self._ref_buffers
         K.settle_into(p_ball, v_ball, self._settle_z, self.standoff, -self.physics.g_world[2],
-                      self.SETTLE_TILT, ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0])
+                      self.SETTLE_TILT, *out)
         return self._track_reference(q, arm, ref, gain=self.SETTLE_GAIN) * self._stop_scale(t)
 
     def _follows_through(self, t, arm, p_ball, v_ball) -> bool:
