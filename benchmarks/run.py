@@ -66,18 +66,28 @@ def stats(values) -> dict:
 
 
 def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
+    """Planning times. The machine's speed drifts (a shared virtual machine), so the
+    named scenarios are measured round after round, each round over all of them,
+    and every row sees the same mix of fast and slow moments. Each planner runs in
+    its own rounds (and its own loop over the random throws): the exhaustive
+    search between two real-time plans would leave the caches cold."""
     rows = []
-    for name, sc in NAMED_SCENARIOS.items():
-        system = with_start_pose(base, sc)
-        ball = sc.initial_state()
-        fast = [timed(plan_realtime, system, ball) for _ in range(repeats)]
-        full = [timed(plan_intercept, system, ball, rollout_fn=fast_rollout) for _ in range(repeats)]
-        rows.append(_row(name, [f[0] for f in fast], [f[0] for f in full],
-                         [agrees(full[0][1], fast[0][1])]))
+    named = [(name, with_start_pose(base, sc), sc.initial_state())
+             for name, sc in NAMED_SCENARIOS.items()]
+    fast = {name: [] for name, _, _ in named}
+    full = {name: [] for name, _, _ in named}
+    for _ in range(repeats):
+        for name, system, ball in named:
+            fast[name].append(timed(plan_realtime, system, ball))
+    for _ in range(repeats):
+        for name, system, ball in named:
+            full[name].append(timed(plan_intercept, system, ball, rollout_fn=fast_rollout))
+    for name, _, _ in named:
+        rows.append(_row(name, [f[0] for f in fast[name]], [f[0] for f in full[name]],
+                         [agrees(full[name][0][1], fast[name][0][1])]))
     for throws in ("human", "gentle"):
         scs = [get_scenario("random", seed, throws) for seed in range(n_random)]
         systems = [with_start_pose(base, sc) for sc in scs]
-        # each planner in its own loop
         fast = [timed(plan_realtime, sy, sc.initial_state()) for sy, sc in zip(systems, scs)]
         full = [timed(plan_intercept, sy, sc.initial_state(), rollout_fn=fast_rollout)
                 for sy, sc in zip(systems, scs)]
@@ -127,12 +137,13 @@ def controller_tick_us(system, scenario: str = "side") -> dict:
 
 
 def episode_rtf(system, repeats: int) -> dict:
-    """Real-time factor of plan + 1.5 s simulated (median over repeats, per named scenario)."""
-    out = {}
-    for name, sc in NAMED_SCENARIOS.items():
-        walls = [timed(run_episode, system, sc, max_duration=1.5)[0] / 1e3 for _ in range(repeats)]
-        out[name] = 1.5 / float(np.median(walls))
-    return out
+    """Real-time factor of plan + 1.5 s simulated (median over repeats, per named
+    scenario; round after round over the scenarios, as the planning times)."""
+    walls = {name: [] for name in NAMED_SCENARIOS}
+    for _ in range(repeats):
+        for name, sc in NAMED_SCENARIOS.items():
+            walls[name].append(timed(run_episode, system, sc, max_duration=1.5)[0] / 1e3)
+    return {name: 1.5 / float(np.median(w)) for name, w in walls.items()}
 
 
 def profile_report(robot: str, args) -> dict:
@@ -143,7 +154,7 @@ def profile_report(robot: str, args) -> dict:
         "robot": robot,
         "planning": planning_rows(system, args.repeats, args.random),
         "controller_tick_us": controller_tick_us(system, "side" if robot == "ideal" else "short-drop"),
-        "episode_realtime_factor": episode_rtf(system, 5),
+        "episode_realtime_factor": episode_rtf(system, 9),
         "numpy_reference": [] if args.quick or robot != "ideal" else numpy_rows(system),
     }
 
