@@ -8,14 +8,8 @@ from paddlecatch.ball.scenarios import NAMED_SCENARIOS, get_scenario
 from paddlecatch.episode import with_start_pose
 from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import plan_intercept
-from paddlecatch.planning.realtime import (
-    MATCH_LEVELS,
-    Prescreen,
-    exhaustive_partial_match,
-    plan_realtime,
-    prescreen,
-    screen_system,
-)
+from paddlecatch.planning.realtime import MATCH_LEVELS, exhaustive_partial_match, plan_realtime
+from paddlecatch.planning.screen import Prescreen, prescreen, screen_system
 
 
 def agrees(exhaustive, fast) -> bool:
@@ -107,7 +101,7 @@ def test_screen_gives_the_1ms_rollouts_peaks_and_condition_numbers(panda_system)
 
     from paddlecatch.planning.candidates import references
     from paddlecatch.planning.intercept import limit_ratios
-    from paddlecatch.planning.realtime import SCREEN_LIMIT_SLACK
+    from paddlecatch.planning.screen import SCREEN_LIMIT_SLACK
     from paddlecatch.robot.kinematics import condition_numbers
     from paddlecatch.robot.profiles import get_profile
     margin = panda_system.planner.limit_margin

@@ -4,25 +4,28 @@
 candidate whole. This planner gets (almost always) the same answer with far
 fewer ticks:
 
-1. the compiled ball path and the same candidates and references;
-2. **coarse**: stage 1 only (the intercept's checks and its condition number
-   need nothing later) for every 6th candidate, in parallel;
-3. **fine**: stage 1 for every candidate within 5 of the 3 best coarse ones
-   (the condition number varies smoothly along the path; more levels cost more
-   in thread launches than they save in ticks);
-4. **lazy stage 2**: whole rollouts of the evaluated candidates in order of
-   condition number, two at a time, until one passes every check - exact, since
-   the condition number depends on stage 1 alone;
-5. if nothing evaluated passes, every remaining candidate is tried the same way,
-   so ``unreachable`` is never a shortcut's artefact;
+1. the compiled ball path and the same candidates; their references for every
+   match level from one :class:`paddlecatch.planning.candidates.ReferenceFamily`;
+2. ``panda`` profile: the analytic :class:`paddlecatch.planning.screen.Prescreen`
+   drops what no motion within Franka's limits can reach;
+3. **coarse to fine** on the *screen* - stage 1 unrolled at 5 ms
+   (:func:`paddlecatch.planning.screen.screen_system`), which gives the
+   condition number and the peak joint motion closely - for every 6th candidate
+   (12th, 3rd for many), then for every candidate near the 3 best;
+4. **verification**: whole 1 ms rollouts of the screened candidates in order of
+   condition number, two at a time (one per core), until one passes every check;
+   the plan carries that rollout's own condition number;
+5. if nothing screened passes, every remaining candidate is screened and
+   verified the same way, so ``unreachable`` is never a shortcut's artefact;
 6. ``panda`` profile, when no candidate can match the ball's velocity within
    Franka's limits: the **best partial match** - the paddle meets the ball with
    a fraction ``match`` of its velocity, for the largest fraction in
    :data:`MATCH_LEVELS` for which some candidate's whole motion - stage 1 and
    the paddle's follow-through after contact - stays within the limits, and among
    those the candidate that leaves the least relative speed (then the lowest
-   condition number). The ball will bounce; the catcher replans from the
-   ball's new state (:mod:`paddlecatch.control.catcher`).
+   condition number); see :func:`_partial_match` for how the levels are searched.
+   The ball will bounce; the catcher replans from the ball's new state
+   (:mod:`paddlecatch.control.catcher`).
 
 A replan starts from a moving arm (``dq_now``, ``ddq_now``): stage 1 then
 starts at once from the tip's current velocity and acceleration, with the
@@ -38,7 +41,6 @@ import dataclasses
 import time
 
 import numpy as np
-from numba import njit
 
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.state import BallState
@@ -49,6 +51,7 @@ from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, re
 from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import PlanResult, _reason, accept, limit_ratios, make_plan
+from paddlecatch.planning.screen import PARTIAL_SCREEN_DT, Prescreen, screen_system
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.robot.kinematics import condition_numbers
 from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
@@ -184,58 +187,6 @@ class _Search:
         return None, tried
 
 
-SCREEN_DT = 0.005  # s: the screen's control step (5 ticks in one)
-PARTIAL_SCREEN_DT = 0.01  # s: the partial match's screen (peaks within 1.5 % above, 10 % below)
-SCREEN_LIMIT_SLACK = 1.03  # screened peak joint speed and acceleration: within 1.2 % of the 1 ms rollout's (measured)
-SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
-
-
-_SCREENS: dict[tuple[int, float], tuple] = {}  # (id(system), dt) -> (system, its screen)
-
-
-def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
-    """The closed loop the screen unrolls: the same controller at ``dt`` [s]
-    (its error gains scaled by the 1 ms dt / dt so a step corrects the same share
-    of the error), with tolerances that only reject gross failures.
-
-    Its contact configuration gives the condition number to 0.3 % (median; 2 %
-    at worst) and its peak joint speed and acceleration to about 1 % of the 1 ms
-    rollout's, at a fifth of the ticks; tracking errors are a few mm (against
-    tenths), so the tracking and contact checks are left to the exact rollouts
-    that verify the choice. Jerk at 5 ms is smoothed, so the screen
-    underestimates it - it never rejects on jerk that the exact rollout allows.
-    """
-    entry = _SCREENS.get((id(system), dt))
-    if entry is not None and entry[0] is system:
-        return entry[1]
-    if len(_SCREENS) > 64:
-        _SCREENS.clear()
-    scale = system.physics.dt / dt
-    gains = system.controller.gains
-    gains = dataclasses.replace(gains, k_position=gains.k_position * scale,
-                                k_normal=gains.k_normal * scale)
-    p = system.planner
-    planner = dataclasses.replace(
-        p, limit_margin=p.limit_margin * SCREEN_LIMIT_SLACK,
-        max_track_error=p.max_track_error * SCREEN_TRACK_SLACK,
-        max_normal_error=p.max_normal_error * SCREEN_TRACK_SLACK,
-        contact_position_error=p.contact_position_error * SCREEN_TRACK_SLACK**2,
-        contact_velocity_error=p.contact_velocity_error * SCREEN_TRACK_SLACK**2,
-        contact_normal_error=p.contact_normal_error * SCREEN_TRACK_SLACK,
-        min_disc_clearance=p.min_disc_clearance - 0.005)
-    screen = dataclasses.replace(
-        system, physics=dataclasses.replace(system.physics, dt=dt), planner=planner,
-        controller=dataclasses.replace(system.controller, gains=gains))
-    # the same robot: share its kinematics and length scale (cached properties)
-    screen.__dict__.update(kinematics=system.kinematics, length_scale=system.length_scale)
-    _SCREENS[(id(system), dt)] = (system, screen)
-    return screen
-
-
-PRESCREEN_SLACK = 1.25  # a candidate is unrolled unless its estimate is this far past the margin (measured: what fits is at most 1.17x at the levels that decide)
-PRESCREEN_SAMPLES = 12  # samples of the stage-1 reference in the pruning test
-
-
 def _tip_pose(system: CatchSystem, q: np.ndarray) -> TipPose:
     """The front face's pose at ``q`` from the compiled kinematics (as ``robot.tip_pose``)."""
     kin = system.kinematics
@@ -243,123 +194,6 @@ def _tip_pose(system: CatchSystem, q: np.ndarray) -> TipPose:
     K.fk_into(np.asarray(q, float), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
               kin.p_link7_tip, 1.0, K.new_work(), p, R, J)
     return TipPose(p, R)
-
-
-def prescreen_map(system: CatchSystem, q0: np.ndarray) -> np.ndarray:
-    """(7, 3) ``P = D (J_v D)^+`` at ``q0``: tip velocity to the solver's joint velocity."""
-    kin = system.kinematics
-    p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
-    K.fk_into(np.asarray(q0, float), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
-              kin.p_link7_tip, 1.0, K.new_work(), p, R, J)
-    d = np.asarray(system.controller.gains.joint_scale, dtype=float)
-    A = J[:3] * d  # full row rank away from singularities: A^+ = A^T (A A^T)^-1
-    return d[:, None] * np.linalg.solve(A @ A.T, A).T
-
-
-def _derivative_rows(n_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
-    """(S, K) rows that map polynomial coefficients c_k (of s^k) to the first and
-    second derivatives in s at the ``PRESCREEN_SAMPLES`` samples of s in [0, 1]."""
-    s = np.linspace(0.0, 1.0, PRESCREEN_SAMPLES)[:, None]
-    k = np.arange(n_coeffs)[None, :]
-    d1 = k * s ** np.maximum(k - 1, 0)
-    d2 = k * (k - 1) * s ** np.maximum(k - 2, 0)
-    return d1, d2
-
-
-def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> np.ndarray:
-    """(B,) candidates worth unrolling under the limits: :meth:`Prescreen.keep`."""
-    return Prescreen(system, q0).keep(spline)
-
-
-def prescreen_ratios(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> np.ndarray:
-    """(2, B) estimated peak joint speed and acceleration over the limits: :meth:`Prescreen.ratios`."""
-    return Prescreen(system, q0).ratios(spline)
-
-
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
-def _worst_ratio(base1, slope1, end1, scale1, base2, slope2, end2, scale2, p_tip, match, out):
-    """out[b] = max over the samples and joints of |base + match slope + p_tip end| / scale,
-    for both kinds (speed, acceleration): :meth:`Prescreen.family` without temporaries."""
-    for b in range(base1.shape[0]):
-        p0, p1, p2 = p_tip[b, 0], p_tip[b, 1], p_tip[b, 2]
-        worst = 0.0
-        for base, slope, end, scale in ((base1, slope1, end1, scale1),
-                                        (base2, slope2, end2, scale2)):
-            m = 0.0
-            for c in range(base.shape[1]):
-                v = base[b, c] + match * slope[b, c] + p0 * end[0, c] + p1 * end[1, c] + p2 * end[2, c]
-                m = max(m, abs(v))
-            worst = max(worst, m / scale[b])
-        out[b] = worst
-
-
-class Prescreen:
-    """A cheap pruning test: the candidates worth unrolling under the limits.
-
-    The stage-1 reference's tip velocity and acceleration, sampled at
-    ``PRESCREEN_SAMPLES`` times, are mapped to joint space with the solver's
-    weighted pseudo-inverse at the start configuration (:func:`prescreen_map`) -
-    the turn of the normal left out, so this underestimates. A candidate is
-    pruned when the estimated peak joint speed or acceleration exceeds
-    ``PRESCREEN_SLACK`` times the acceptance bound (``limit_margin`` of Franka's
-    limits); the slack covers the Jacobian's change on the way
-    (``tests/test_realtime.py`` checks that no candidate within the limits is
-    pruned, and the planner's agreement with the exhaustive search).
-    """
-
-    def __init__(self, system: CatchSystem, q0: np.ndarray):
-        lim = system.profile.limits
-        self.bound = PRESCREEN_SLACK * system.planner.limit_margin
-        P = prescreen_map(system, q0)
-        # (K*3, S*7) maps from a spline's coefficients (in s) to the joint velocity and
-        # acceleration at the samples, over the limits (then / T, T^2 to seconds)
-        K = 8  # the septic
-        D1, D2 = _derivative_rows(K)
-        self._M1 = np.einsum("sk,xj->kxsj", D1, P.T / lim.dq_max).reshape(3 * K, -1)
-        self._M2 = np.einsum("sk,xj->kxsj", D2, P.T / lim.ddq_max).reshape(3 * K, -1)
-
-    def ratios(self, spline: InterceptSpline) -> np.ndarray:
-        """(2, B) estimated peak joint speed and acceleration of each candidate's
-        stage 1 over Franka's limits."""
-        c = spline.coeffs  # (B, K, 3)
-        T = spline.t_c - spline.t0
-        flat = c.reshape(len(c), -1)
-        return np.stack([np.max(np.abs(flat @ self._M1), axis=1) / T,
-                         np.max(np.abs(flat @ self._M2), axis=1) / T**2])
-
-    def family(self, family: ReferenceFamily, rows: np.ndarray | None = None):
-        """``ratio(match)``: the worst of :meth:`ratios` for the family's spline at any
-        match (of the candidates ``rows``, default all), with the products done once
-        (the coefficients are linear in the match and the end point;
-        :class:`paddlecatch.planning.candidates.ReferenceFamily`). A candidate is
-        kept where ``ratio <= bound``."""
-        rows = slice(None) if rows is None else rows
-        start, motion, weight = family.coefficient_parts()
-        start, motion = start[rows], motion[rows]
-        B, K, _ = start.shape
-        T = (family.cands.t_c - family.t_start)[rows]
-        w_flat = np.zeros((3, 3 * K))  # p_tip (B, 3) -> its part of the flat coefficients
-        for x in range(3):
-            w_flat[x, x::3] = weight
-        parts = [(start.reshape(B, -1) @ M, motion.reshape(B, -1) @ M, w_flat @ M, T**power)
-                 for M, power in ((self._M1, 1), (self._M2, 2))]
-
-        (b1, s1, e1, t1), (b2, s2, e2, t2) = parts
-        memo: dict[float, np.ndarray] = {}
-
-        def ratio(match: float) -> np.ndarray:
-            if match not in memo:
-                p_tip = np.ascontiguousarray(family.end(match)[1][rows])
-                out = np.empty(B)
-                _worst_ratio(b1, s1, e1, t1, b2, s2, e2, t2, p_tip, float(match), out)
-                memo[match] = out
-            return memo[match]
-
-        return ratio
-
-    def keep(self, spline: InterceptSpline) -> np.ndarray:
-        """(B,) the candidates whose estimates are within ``PRESCREEN_SLACK`` of the bound."""
-        return np.max(self.ratios(spline), axis=0) <= self.bound
 
 
 def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
