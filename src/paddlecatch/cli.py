@@ -144,7 +144,7 @@ def _resolve_scenario(args):
 def cmd_run(args) -> int:
     from paddlecatch.configure import build_system
     from paddlecatch.planning.realtime import plan_realtime
-    from paddlecatch.episode import run_episode
+    from paddlecatch.episode import run_episode, with_start_pose
     from paddlecatch.outcome import summarize
     from paddlecatch.recording import save_episode
     from paddlecatch.report import format_summary
@@ -154,9 +154,12 @@ def cmd_run(args) -> int:
     scenario = spec.scenario
     default_name = scenario.name if scenario.seed is None else f"random-{scenario.seed}"
     out = args.out or Path("runs") / default_name
-    # load the compiled kernels first, so planning_ms is the plan's own time
-    plan_realtime(system, get_scenario("side").initial_state())
-    episode = run_episode(system, scenario)
+    # load the compiled kernels and build the arm's caches first (as a controller
+    # would before the throw), so planning_ms is the plan's own time
+    posed = with_start_pose(system, scenario)
+    for warm in ("side", "short-drop"):
+        plan_realtime(posed, get_scenario(warm).initial_state())
+    episode = run_episode(posed, scenario)
     summary = summarize(episode)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".paddlecatch-", dir=out.parent) as tmp:
