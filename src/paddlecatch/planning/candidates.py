@@ -221,6 +221,15 @@ class ReferenceFamily:
             self._ends[match] = (n_c, cands.p_ball - self.standoff * n_c)
         return self._ends[match]
 
+    def end_points(self, match: float, rows: np.ndarray) -> np.ndarray:
+        """(len(rows), 3) tip intercept points [m] of candidates ``rows`` at ``match``
+        (as :meth:`end`, for a few rows without computing the rest)."""
+        cands = self.cands
+        if match >= 1.0:
+            return cands.p_tip[rows]
+        n_c = normalize(match * cands.n_c[rows] + (1.0 - match) * self.n_start[rows])
+        return cands.p_ball[rows] - self.standoff * n_c
+
     def coefficient_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The spline's coefficients (B, 8, 3) at ``match`` are
         ``start + match * motion + weight[None, :, None] * p_tip[:, None, :]``:

@@ -181,7 +181,8 @@ class Prescreen:
 
         def ratio(match: float) -> np.ndarray:
             if match not in memo:
-                p_tip = np.ascontiguousarray(family.end(match)[1][rows])
+                p_tip = (family.end(match)[1] if isinstance(rows, slice)
+                         else family.end_points(match, rows))
                 out = np.empty(B)
                 _worst_ratio(b1, s1, e1, t1, b2, s2, e2, t2, p_tip, float(match), out)
                 memo[match] = out
