@@ -179,7 +179,8 @@ def _plots(folder, episode, summary) -> list[Path]:
     from paddlecatch.recording import episode_arrays
     from paddlecatch.viz.plots import plot_episode
 
-    return plot_episode(episode_arrays(episode), folder, summary["first_contact_t"])
+    match = episode.plan.plan.match if episode.plan.plan is not None else 1.0
+    return plot_episode(episode_arrays(episode), folder, summary["first_contact_t"], match)
 
 
 def _replay(folder) -> list[Path]:

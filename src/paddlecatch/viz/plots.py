@@ -28,8 +28,11 @@ AXES = "xyz"
 
 def _marks(ax, t, phase, first_contact_t) -> None:
     changes = np.flatnonzero(np.diff(phase)) + 1
-    for i in changes:
+    gap = 0.02 * (t[-1] - t[0]) if len(t) > 1 else 0.0  # labels closer than this would overlap
+    for k, i in enumerate(changes):
         ax.axvline(t[i], color="0.6", lw=0.8, ls="--")
+        if k + 1 < len(changes) and t[changes[k + 1]] - t[i] < gap:
+            continue  # a phase too short to label: the next label says where it went
         ax.text(t[i], 1.0, f" {PHASE_NAMES.get(int(phase[i]), str(phase[i]))}",
                 transform=ax.get_xaxis_transform(),
                 fontsize=7, color="0.4", va="top", rotation=90)
@@ -37,12 +40,15 @@ def _marks(ax, t, phase, first_contact_t) -> None:
         ax.axvline(first_contact_t, color="tab:red", lw=1.0, label="first contact")
 
 
-def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None) -> list[Path]:
+def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None,
+                 match: float = 1.0) -> list[Path]:
     """Write the three PNG plots of an episode's arrays; returns their paths.
 
     Args:
         data: the ``episode.npz`` arrays (t, ball_pos, ball_vel, tip_vel, dq, phase).
         first_contact_t: time of first contact [s] or None.
+        match: the plan's share of the ball's velocity at contact (1: full match;
+            less: a partial match within the robot's limits), for the title.
     """
     out_dir = Path(out_dir)
     t, phase = data["t"], data["phase"]
@@ -71,7 +77,9 @@ def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None)
         axes[i].grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle("Ball vs paddle-tip velocity (equal at first contact)")
+    fig.suptitle("Ball vs paddle-tip velocity " + (
+        "(equal at first contact)" if match >= 1.0 else
+        f"(planned: the paddle at {100 * match:.0f} % of the ball's velocity at first contact)"))
     paths.append(_save(fig, out_dir / "velocity.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
