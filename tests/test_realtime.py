@@ -128,8 +128,33 @@ def test_screen_gives_the_1ms_rollouts_peaks_and_condition_numbers(panda_system)
     assert near > 100  # the comparison covered the region that matters
 
 
-def test_reference_family_equals_references_at_every_match(panda_system):
-    from paddlecatch.planning.candidates import ReferenceFamily, references
+def _direct_references(sy, cands, p0, n0, match, v0=None, a0=None):
+    """The stage-1 spline and ball reference at ``match`` built directly (a septic
+    per candidate from its scaled end state, the normal blended toward the start)."""
+    from paddlecatch.control.references import BallStopReference, InterceptSpline, normalize
+    from paddlecatch.control.splines import stop_initial_jerk
+    from paddlecatch.planning.candidates import start_times
+    B = len(cands)
+    t0 = np.zeros(B) if v0 is not None else start_times(sy, cands, 0.0, p0)
+    n_start = cands.face[:, None] * n0
+    n_c, p_tip = cands.n_c, cands.p_tip
+    if match < 1.0:
+        n_c = normalize(match * cands.n_c + (1.0 - match) * n_start)
+        p_tip = cands.p_ball - sy.standoff * n_c
+    v_c, a_c = match * cands.v_ball, match * cands.a_ball
+    spline = InterceptSpline.build(
+        t0, cands.t_c, np.broadcast_to(p0, (B, 3)), p_tip, v_c, a_c,
+        match * stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown), n_start, n_c,
+        v0=None if v0 is None else np.broadcast_to(v0, (B, 3)),
+        a0=None if a0 is None else np.broadcast_to(a0, (B, 3)))
+    return spline, BallStopReference(cands.t_c, cands.slowdown, cands.p_ball, v_c, a_c, n_c)
+
+
+def test_reference_family_equals_direct_references_at_every_match(panda_system):
+    """The family's linear decomposition (start + match x motion + end point) gives
+    the splines a direct build gives, and the prescreen computed on the family
+    keeps what the prescreen of each direct spline keeps."""
+    from paddlecatch.planning.candidates import ReferenceFamily
     sc = NAMED_SCENARIOS["hand-off"]
     sy = with_start_pose(panda_system, sc)
     cands, tip = _candidates(sy, sc)
@@ -138,10 +163,12 @@ def test_reference_family_equals_references_at_every_match(panda_system):
         family = ReferenceFamily(sy, cands, 0.0, tip.p_world_tip, tip.n_world, v0_tip=v0, a0_tip=a0)
         pre = Prescreen(sy, sy.q_start)
         ratio = pre.family(family)
+        sample = np.arange(0, len(cands), 5)
+        sample_ratio = pre.family(family, sample)
         for match in (1.0, *MATCH_LEVELS):
-            want = references(sy, cands, 0.0, tip.p_world_tip, tip.n_world, match=match,
-                              v0_tip=v0, a0_tip=a0)
+            want = _direct_references(sy, cands, tip.p_world_tip, tip.n_world, match, v0, a0)
             got = family.at(match)
             for a, b in zip(want[0] + want[1], got[0] + got[1]):
                 np.testing.assert_allclose(b, a, rtol=0, atol=1e-10)
             assert np.array_equal(ratio(match) <= pre.bound, pre.keep(want[0]))
+            np.testing.assert_allclose(sample_ratio(match), ratio(match)[sample], rtol=1e-12)

@@ -27,20 +27,15 @@ import numpy as np
 from paddlecatch.ball.kernels import step_ball_fast as step_ball
 from paddlecatch.ball.physics import ContactEvent, Disc
 from paddlecatch.ball.scenarios import Scenario
-from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
 from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.phases import Phase
-from paddlecatch.control.tracking import ArmKinematics
 from paddlecatch.planning.intercept import PlanResult
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
 
 NO_PLAN_DURATION = 2.5
 MAX_REPLAN_TRIES = 20  # replan attempts per episode, successful or not (one per separation)
-_FK_WORK = K.new_work()
-
-
 @dataclass(frozen=True)
 class Episode:
     """A recorded catch, one row per 1 ms step (SI units, world = base frame).
@@ -187,7 +182,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     rec = _Recorder()
     replans = []
     q = system.q_start.copy()
-    arm = _fk(system, q, face[0])
+    arm = system.arm_at(q, face[0])
     paddle = system.robot.paddle
     rec.add(0.0, q, np.zeros(7), arm.p_world_tip[0], np.zeros(3), arm.R_world_face[0],
             ball.p_world, ball.v_world, ball.w_world, int(catcher.phase), False, 0, 0,
@@ -213,7 +208,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
                 catcher.replan_enabled = False
         dq = catcher.tick(t, q, arm, ball.p_world, ball.v_world)
         q = q + dt * dq
-        new_arm = _fk(system, q, face[0])
+        new_arm = system.arm_at(q, face[0])
         v_tip = (new_arm.p_world_tip[0] - arm.p_world_tip[0]) / dt
         w_tip = new_arm.J_world_tip[0, 3:] @ dq
         arm = new_arm
@@ -234,15 +229,6 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     return Episode(**rec.finish(), plan=plan, scenario=scenario, system=system,
                    face=catcher.face, arm_stopped_t=catcher.arm_stopped_t,
                    frozen_t=catcher.frozen_t, replans=tuple(replans))
-
-
-def _fk(system: CatchSystem, q: np.ndarray, face: float) -> ArmKinematics:
-    """Compiled forward kinematics as a batch of one (same values as ``system.arm``)."""
-    kin = system.kinematics
-    p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
-    K.fk_into(q, kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip,
-              face, _FK_WORK, p, R, J)
-    return ArmKinematics(p[None], R[None], J[None])
 
 
 def _offset(p_ball: np.ndarray, disc: Disc) -> float:

@@ -215,20 +215,22 @@ class ReferenceFamily:
         if match >= 1.0:
             return cands.n_c, cands.p_tip
         if match not in self._ends:
-            # the less of the ball's velocity the paddle takes, the less it turns toward
-            # the catching normal (a plain block keeps its face where it is)
-            n_c = normalize(match * cands.n_c + (1.0 - match) * self.n_start)
-            self._ends[match] = (n_c, cands.p_ball - self.standoff * n_c)
+            self._ends[match] = self._blend(match, slice(None))
         return self._ends[match]
 
     def end_points(self, match: float, rows: np.ndarray) -> np.ndarray:
         """(len(rows), 3) tip intercept points [m] of candidates ``rows`` at ``match``
         (as :meth:`end`, for a few rows without computing the rest)."""
-        cands = self.cands
         if match >= 1.0:
-            return cands.p_tip[rows]
+            return self.cands.p_tip[rows]
+        return self._blend(match, rows)[1]
+
+    def _blend(self, match: float, rows) -> tuple[np.ndarray, np.ndarray]:
+        # the less of the ball's velocity the paddle takes, the less it turns toward
+        # the catching normal (a plain block keeps its face where it is)
+        cands = self.cands
         n_c = normalize(match * cands.n_c[rows] + (1.0 - match) * self.n_start[rows])
-        return cands.p_ball[rows] - self.standoff * n_c
+        return n_c, cands.p_ball[rows] - self.standoff * n_c
 
     def coefficient_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The spline's coefficients (B, 8, 3) at ``match`` are
@@ -264,25 +266,4 @@ def references(
             ``t0`` when the arm is moving (a replan): stage 1 then starts at
             once from that state instead of from rest.
     """
-    B = len(cands)
-    moving = v0_tip is not None
-    t_start = np.full(B, float(t0)) if moving else start_times(system, cands, t0, p0_tip)
-    # a partial match scales the whole contact state: the paddle then follows
-    # through along the scaled stopping path (stage 2 of the scaled reference)
-    v_c, a_c = match * cands.v_ball, match * cands.a_ball
-    n_start = cands.face[:, None] * n0
-    n_c, p_tip = cands.n_c, cands.p_tip
-    if match < 1.0:
-        # the less of the ball's velocity the paddle takes, the less it turns toward
-        # the catching normal (a plain block keeps its face where it is)
-        n_c = normalize(match * cands.n_c + (1.0 - match) * n_start)
-        p_tip = cands.p_ball - system.standoff * n_c
-    spline = InterceptSpline.build(
-        t_start, cands.t_c, np.broadcast_to(p0_tip, (B, 3)), p_tip, v_c, a_c,
-        match * stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown),
-        n_start, n_c,
-        v0=None if not moving else np.broadcast_to(v0_tip, (B, 3)),
-        a0=None if not moving else np.broadcast_to(a0_tip, (B, 3)),
-    )
-    ball_ref = BallStopReference(cands.t_c, cands.slowdown, cands.p_ball, v_c, a_c, n_c)
-    return spline, ball_ref
+    return ReferenceFamily(system, cands, t0, p0_tip, n0, v0_tip, a0_tip).at(match)

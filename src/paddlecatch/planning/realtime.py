@@ -44,7 +44,6 @@ import numpy as np
 
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.state import BallState
-from paddlecatch.control import kernels as K
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.control.solve import SolverGains
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
@@ -61,10 +60,6 @@ from paddlecatch.robot.profiles import get_profile
 LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
 REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
-
-
-def _subset(spline: InterceptSpline, ball_ref: BallStopReference, rows: np.ndarray):
-    return InterceptSpline(*(x[rows] for x in spline)), BallStopReference(*(x[rows] for x in ball_ref))
 
 
 class _Problem:
@@ -104,7 +99,7 @@ class _Search:
         if problem.prescreen is not None:  # candidates no motion within the limits can reach
             keep = problem.ratio(match) <= problem.prescreen.bound if keep is None else keep
             self.kappa[~keep] = np.inf
-        self._family = problem.family
+        self.problem = problem
         self._references = None
 
     @property
@@ -112,7 +107,7 @@ class _Search:
         """The candidates' stage-1 splines at this match (built when first needed:
         a level the prescreen empties needs none)."""
         if self._references is None:
-            self._references = self._family.at(self.match)
+            self._references = self.problem.family.at(self.match)
         return self._references[0]
 
     @property
@@ -187,15 +182,6 @@ class _Search:
         return None, tried
 
 
-def _tip_pose(system: CatchSystem, q: np.ndarray) -> TipPose:
-    """The front face's pose at ``q`` from the compiled kinematics (as ``robot.tip_pose``)."""
-    kin = system.kinematics
-    p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
-    K.fk_into(np.asarray(q, float), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
-              kin.p_link7_tip, 1.0, K.new_work(), p, R, J)
-    return TipPose(p, R)
-
-
 def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
     """Tip velocity [m/s] and acceleration [m/s^2] (3,) of the arm moving at (q, dq, ddq):
     v = J dq, a = J ddq + (dJ/dt) dq, the last term by a forward difference of J along dq."""
@@ -233,7 +219,8 @@ def plan_realtime(
     q0 = system.q_start if q_now is None else np.asarray(q_now, float)
     moving = dq_now is not None
     path = predict_flight_fast(ball, system.planner.horizon, system.physics)
-    tip0 = _tip_pose(system, q0)
+    arm0 = system.arm_at(q0)
+    tip0 = TipPose(arm0.p_world_tip[0], arm0.R_world_face[0])
     cset = make_candidates(system, path, t_now, t_now, n0=tip0.n_world, face=face,
                            min_lead_time=REPLAN_MIN_LEAD if moving else None)
     cands = cset.candidates
@@ -410,16 +397,16 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
 
     With ``search`` (the full-match search that found nothing within the limits)
     the words come from its gentlest candidate - the least estimated joint speed
-    and acceleration (:func:`prescreen_ratios`) - unrolled whole by the same
-    controller with the limits not enforced: one rollout. When that candidate
-    fails for another reason, the ideal arm's own plan decides (a whole search).
+    and acceleration (the plan's :class:`paddlecatch.planning.screen.Prescreen`) -
+    unrolled whole by the same controller with the limits not enforced: one
+    rollout. When that candidate fails for another reason, the ideal arm's own
+    plan decides (a whole search).
     """
     if search is not None:
         free = dataclasses.replace(system, profile=get_profile("ideal"))  # same controller, no limits
-        pre = Prescreen(system, q0)
-        i = int(np.argmin(np.max(pre.ratios(search.spline), axis=0)))
-        sp, br = _subset(search.spline, search.ball_ref, np.array([i]))
-        rollout = fast_rollout(free, q0, t_now, search.cands.face[[i]], sp, br)
+        i = int(np.argmin(search.problem.ratio(1.0)))
+        rollout = fast_rollout(free, q0, t_now, search.cands.face, search.spline, search.ball_ref,
+                               rows=np.array([i]))
         if np.logical_and.reduce(list(accept(free, rollout).values()))[0]:
             return _limit_words(system, "the gentlest", float(search.cands.t_c[i]),
                                 search.cands.v_ball[i], rollout)

@@ -20,7 +20,6 @@ import dataclasses
 import numpy as np
 from numba import njit
 
-from paddlecatch.control import kernels as K
 from paddlecatch.control.references import InterceptSpline
 from paddlecatch.planning.candidates import ReferenceFamily
 from paddlecatch.planning.system import CatchSystem
@@ -79,10 +78,7 @@ PRESCREEN_SAMPLES = 12  # samples of the stage-1 reference in the pruning test
 
 def prescreen_map(system: CatchSystem, q0: np.ndarray) -> np.ndarray:
     """(7, 3) ``P = D (J_v D)^+`` at ``q0``: tip velocity to the solver's joint velocity."""
-    kin = system.kinematics
-    p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
-    K.fk_into(np.asarray(q0, float), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
-              kin.p_link7_tip, 1.0, K.new_work(), p, R, J)
+    J = system.arm_at(q0).J_world_tip[0]
     d = np.asarray(system.controller.gains.joint_scale, dtype=float)
     A = J[:3] * d  # full row rank away from singularities: A^+ = A^T (A A^T)^-1
     return d[:, None] * np.linalg.solve(A @ A.T, A).T
@@ -101,11 +97,6 @@ def _derivative_rows(n_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
 def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> np.ndarray:
     """(B,) candidates worth unrolling under the limits: :meth:`Prescreen.keep`."""
     return Prescreen(system, q0).keep(spline)
-
-
-def prescreen_ratios(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> np.ndarray:
-    """(2, B) estimated peak joint speed and acceleration over the limits: :meth:`Prescreen.ratios`."""
-    return Prescreen(system, q0).ratios(spline)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=True)

@@ -8,6 +8,7 @@ from functools import cached_property
 import numpy as np
 
 from paddlecatch.ball.params import PhysicsConfig
+from paddlecatch.control import kernels as K
 from paddlecatch.control.config import ControllerConfig
 from paddlecatch.control.tracking import ArmKinematics, apply_face
 from paddlecatch.planning.config import PlannerConfig
@@ -51,6 +52,20 @@ class CatchSystem:
     def standoff(self) -> float:
         """Ball centre to disc centre when the ball rests on the face centre [m]."""
         return self.physics.ball_radius + 0.5 * self.robot.paddle.thickness
+
+    @cached_property
+    def _fk_work(self) -> tuple:
+        return K.new_work()
+
+    def arm_at(self, q: np.ndarray, face: float = 1.0) -> ArmKinematics:
+        """Kinematics of one configuration ``q`` (7,) with face ``face`` (+1 / -1), as a
+        batch of one, from the compiled kernel (the same values as :meth:`arm`; the
+        per-tick and per-plan path)."""
+        kin = self.kinematics
+        p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
+        K.fk_into(np.asarray(q, float), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
+                  kin.p_link7_tip, float(face), self._fk_work, p, R, J)
+        return ArmKinematics(p[None], R[None], J[None])
 
     def arm(self, q: np.ndarray, face: np.ndarray) -> ArmKinematics:
         """Batched kinematics of configurations ``q`` (B, 7) with faces (B,)."""
