@@ -30,6 +30,7 @@ from paddlecatch.ball.scenarios import Scenario
 from paddlecatch.control.catcher import Catcher, CatchTargets
 from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.phases import Phase
+from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.intercept import PlanResult
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
@@ -139,9 +140,6 @@ def _targets(plan: PlanResult) -> CatchTargets | None:
     return CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref, p.match)
 
 
-_POSED: dict[tuple, tuple] = {}  # (id(system), q_start) -> (system, the posed system)
-
-
 def with_start_pose(system: CatchSystem, scenario: Scenario) -> CatchSystem:
     """``system`` with the arm starting where ``scenario`` says (unchanged if it does not).
 
@@ -149,16 +147,13 @@ def with_start_pose(system: CatchSystem, scenario: Scenario) -> CatchSystem:
     length scale, the planner's screens - is built once for many throws)."""
     if scenario.q_start is None or np.array_equal(scenario.q_start, system.q_start):
         return system
-    key = (id(system), tuple(float(x) for x in scenario.q_start))
-    entry = _POSED.get(key)
-    if entry is not None and entry[0] is system:
-        return entry[1]
-    if len(_POSED) > 64:
-        _POSED.clear()
-    robot = dataclasses.replace(system.robot, q_start=np.array(scenario.q_start, dtype=float))
-    posed = dataclasses.replace(system, robot=robot)
-    _POSED[key] = (system, posed)
-    return posed
+    return _posed(system, tuple(float(x) for x in scenario.q_start))
+
+
+@by_identity
+def _posed(system: CatchSystem, q_start: tuple) -> CatchSystem:
+    robot = dataclasses.replace(system.robot, q_start=np.array(q_start, dtype=float))
+    return dataclasses.replace(system, robot=robot)
 
 
 def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None) -> Episode:

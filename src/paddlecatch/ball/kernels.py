@@ -9,6 +9,7 @@ from numba import njit
 
 from paddlecatch.ball.params import PhysicsConfig
 from paddlecatch.ball.state import BallState
+from paddlecatch.identity_cache import by_identity
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -142,20 +143,11 @@ def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thicknes
     return p, v, w, paddle_event, ground_event, gap_raw, u_out, n_out
 
 
-_ARGS: dict[int, tuple] = {}  # id(cfg) -> (cfg, its kernel arguments)
-
-
+@by_identity
 def _physics_args(cfg: PhysicsConfig) -> tuple:
-    """The kernel's physics arguments of ``cfg`` (frozen, so computed once per object;
-    looked up by identity - hashing the dataclass every step would cost more)."""
-    entry = _ARGS.get(id(cfg))
-    if entry is None or entry[0] is not cfg:
-        if len(_ARGS) > 64:
-            _ARGS.clear()
-        entry = _ARGS[id(cfg)] = (cfg, (
-            cfg.dt, cfg.gravity, cfg.drag_per_mass, cfg.ball_radius, cfg.ground_restitution,
-            cfg.ground_friction, cfg.rest_speed, cfg.stickiness, cfg.ball_inertia_factor))
-    return entry[1]
+    """The kernel's physics arguments of ``cfg`` (frozen: computed once per object)."""
+    return (cfg.dt, cfg.gravity, cfg.drag_per_mass, cfg.ball_radius, cfg.ground_restitution,
+            cfg.ground_friction, cfg.rest_speed, cfg.stickiness, cfg.ball_inertia_factor)
 
 
 _NO_DISC = (False, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0, 0.0)

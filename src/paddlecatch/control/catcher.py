@@ -202,15 +202,13 @@ class Catcher:
         asks for a replan again."""
         self.needs_replan = False
         self._separated_ticks = 0
+        self.stop_started_t = self.rest_since_t = self._behaviour_t = None
+        self._ramp_done = False
         if targets is None:
-            self.stop_started_t = self.rest_since_t = self._behaviour_t = None
-            self._ramp_done = False
             if self.phase != Phase.SETTLE:
                 self._settle_z = None
             self.phase = Phase.SETTLE
             return
-        self.stop_started_t = self.rest_since_t = self._behaviour_t = None
-        self._ramp_done = False
         self.targets = targets
         self._anchored = False
         self._on_face_ticks = 0

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from paddlecatch.control.references import InterceptSpline
+from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.candidates import ReferenceFamily
 from paddlecatch.planning.system import CatchSystem
 
@@ -30,9 +31,7 @@ SCREEN_LIMIT_SLACK = 1.03  # screened peak joint speed and acceleration: within 
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
-_SCREENS: dict[tuple[int, float], tuple] = {}  # (id(system), dt) -> (system, its screen)
-
-
+@by_identity
 def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
     """The closed loop the screen unrolls: the same controller at ``dt`` [s]
     (its error gains scaled by the 1 ms dt / dt so a step corrects the same share
@@ -45,11 +44,6 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
     that verify the choice. Jerk at 5 ms is smoothed, so the screen
     underestimates it - it never rejects on jerk that the exact rollout allows.
     """
-    entry = _SCREENS.get((id(system), dt))
-    if entry is not None and entry[0] is system:
-        return entry[1]
-    if len(_SCREENS) > 64:
-        _SCREENS.clear()
     scale = system.physics.dt / dt
     gains = system.controller.gains
     gains = dataclasses.replace(gains, k_position=gains.k_position * scale,
@@ -68,7 +62,6 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
         controller=dataclasses.replace(system.controller, gains=gains))
     # the same robot: share its kinematics and length scale (cached properties)
     screen.__dict__.update(kinematics=system.kinematics, length_scale=system.length_scale)
-    _SCREENS[(id(system), dt)] = (system, screen)
     return screen
 
 
