@@ -27,7 +27,7 @@ from paddlecatch.planning.system import CatchSystem
 
 SCREEN_DT = 0.005  # s: the screen's control step (5 ticks in one)
 PARTIAL_SCREEN_DT = 0.01  # s: the partial match's screen (peaks within 1.5 % above, 10 % below)
-SCREEN_LIMIT_SLACK = 1.03  # screened peak joint speed and acceleration: within 1.2 % of the 1 ms rollout's (measured)
+SCREEN_LIMIT_SLACK = 1.03  # the screen aborts past this times the margin (its peaks: +1.5 % / -5 % of the 1 ms rollout's where the limits decide, tested)
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
