@@ -147,3 +147,15 @@ def test_follow_through_is_the_stopping_path_under_the_held_normal(system):
         assert np.allclose(out[0], p_mid[0] - c * n_c - 0.5 * dt * v_mid[0], atol=1e-12)
         assert np.allclose(out[1], v_mid[0], atol=1e-12)
         assert np.allclose(out[2], n_c) and np.allclose(out[3], 0.0)
+
+
+def test_septic_rows_match_numpy():
+    from paddlecatch.control.splines import SEPTIC_END_INVERSE, septic_coefficients
+
+    B = 40
+    ends = [RNG.normal(size=(B, 3)) for _ in range(8)]
+    ends[0] = np.broadcast_to(ends[0][0], (B, 3))  # a shared start, as the planner passes it
+    T = RNG.uniform(0.1, 1.5, size=B)
+    out = np.empty((B, 8, 3))
+    K.septic_rows(*ends, T, SEPTIC_END_INVERSE, out)
+    assert np.allclose(out, septic_coefficients(*ends, T), rtol=1e-12, atol=1e-12)

@@ -11,7 +11,9 @@ that they agree to 1e-9:
 * :func:`spline_into` - :func:`paddlecatch.control.references.at_midstep` of
   :meth:`InterceptSpline.at`;
 * :func:`stop_into` - :meth:`paddlecatch.control.references.BallStopReference.at`;
-* :func:`decelerate_into` - :func:`paddlecatch.control.references.decelerate_reference`.
+* :func:`decelerate_into` - :func:`paddlecatch.control.references.decelerate_reference`;
+* :func:`septic_rows` - :func:`paddlecatch.control.splines.septic_coefficients`
+  (for a batch: the planner builds hundreds at a time).
 
 The ``*_into`` functions write into buffers the caller owns (a :class:`Work`
 array set) and allocate nothing: at a microsecond per tick, allocation and
@@ -146,6 +148,27 @@ def smoothstep7(s):
 def smoothstep5(s):
     s = min(max(s, 0.0), 1.0)
     return s**3 * (10 - 15 * s + 6 * s**2), 30 * s**2 * (1 - s) ** 2
+
+
+@njit(**JIT)
+def septic_rows(p0, v0, a0, j0, p1, v1, a1, j1, duration, end_inverse, out):
+    """out (B, 8, 3): the degree-7 polynomials in s = t / T with the given position,
+    velocity, acceleration and jerk (B, 3) at both ends over ``duration`` (B,) [s];
+    ``end_inverse``: the inverse of the end-derivative matrix of s^4..s^7."""
+    for b in range(out.shape[0]):
+        T = duration[b]
+        T2 = T * T
+        T3 = T2 * T
+        for r in range(3):
+            c0, c1, c2, c3 = p0[b, r], v0[b, r] * T, 0.5 * a0[b, r] * T2, j0[b, r] * T3 / 6.0
+            e0 = p1[b, r] - (c0 + c1 + c2 + c3)
+            e1 = v1[b, r] * T - (c1 + 2.0 * c2 + 3.0 * c3)
+            e2 = a1[b, r] * T2 - (2.0 * c2 + 6.0 * c3)
+            e3 = j1[b, r] * T3 - 6.0 * c3
+            out[b, 0, r], out[b, 1, r], out[b, 2, r], out[b, 3, r] = c0, c1, c2, c3
+            for i in range(4):
+                out[b, 4 + i, r] = (end_inverse[i, 0] * e0 + end_inverse[i, 1] * e1
+                                    + end_inverse[i, 2] * e2 + end_inverse[i, 3] * e3)
 
 
 @njit(**JIT)

@@ -59,7 +59,7 @@ class TipReference(NamedTuple):
 
 def normalize(x: np.ndarray) -> np.ndarray:
     """Unit vectors along the last axis (zeros stay zeros)."""
-    norm = np.linalg.norm(x, axis=-1, keepdims=True)
+    norm = np.sqrt(np.einsum("...i,...i->...", x, x))[..., None]
     return np.divide(x, norm, out=np.zeros_like(x), where=norm > 0)
 
 
@@ -183,8 +183,9 @@ def contact_normal(v_c: np.ndarray, a_c: np.ndarray, slowdown: np.ndarray) -> np
     that vector vanishes.
     """
     d = stop_initial_jerk(v_c, a_c, slowdown)
+    norm = np.sqrt(np.einsum("...i,...i->...", d, d))[..., None]
     up = np.broadcast_to([0.0, 0.0, 1.0], d.shape)
-    return np.where(np.linalg.norm(d, axis=-1, keepdims=True) > 1e-6, normalize(d), up)
+    return np.where(norm > 1e-6, d / np.maximum(norm, 1e-300), up)
 
 
 def slew_limit(n_prev: np.ndarray, n_target: np.ndarray, max_angle: float) -> np.ndarray:

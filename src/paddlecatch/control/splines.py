@@ -35,13 +35,13 @@ def quintic_coefficients(
 
 
 # Derivatives 0..3 of s^4..s^7 at s = 1 (rows), inverted once.
-_SEPTIC_END = np.array([
+SEPTIC_END = np.array([
     [1.0, 1.0, 1.0, 1.0],
     [4.0, 5.0, 6.0, 7.0],
     [12.0, 20.0, 30.0, 42.0],
     [24.0, 60.0, 120.0, 210.0],
 ])
-_SEPTIC_END_INV = np.linalg.inv(_SEPTIC_END)
+SEPTIC_END_INVERSE = np.linalg.inv(SEPTIC_END)
 
 
 def septic_coefficients(
@@ -59,7 +59,7 @@ def septic_coefficients(
         a1 * T**2 - (2 * c2 + 6 * c3),
         j1 * T**3 - 6 * c3,
     ], axis=1)
-    high = _SEPTIC_END_INV @ residual
+    high = SEPTIC_END_INVERSE @ residual
     return np.concatenate([np.stack([c0, c1, c2, c3], axis=1), high], axis=1)
 
 

@@ -23,7 +23,12 @@ from paddlecatch.control.references import (
     normalize,
     rotation_between,
 )
-from paddlecatch.control.splines import septic_coefficients, stop_initial_jerk, stop_profile
+from paddlecatch.control.splines import (
+    SEPTIC_END_INVERSE,
+    septic_coefficients,
+    stop_initial_jerk,
+    stop_profile,
+)
 from paddlecatch.planning.system import CatchSystem
 
 STOP_PATH_SAMPLES = 9
@@ -58,7 +63,8 @@ class Candidates(NamedTuple):
 
 def in_workspace(p_world: np.ndarray, radius: float, min_height: float) -> np.ndarray:
     """(N,) mask of points inside the hemisphere of ``radius`` [m] and above ``min_height``."""
-    return (np.linalg.norm(p_world, axis=-1) <= radius) & (p_world[..., 2] >= min_height)
+    squared = np.einsum("...i,...i->...", p_world, p_world)
+    return (squared <= radius * radius) & (p_world[..., 2] >= min_height)
 
 
 def first_ground_contact(path: np.ndarray, ball_radius: float) -> int:
@@ -86,14 +92,15 @@ def choose_slowdown(
     """(B,) the longest allowed slowdown whose stopping path fits, NaN if none does.
 
     Compiled: the same test as :func:`stop_path_ok` on the same samples, per
-    candidate, longest slowdown first, stopping at the first that fits.
+    candidate, longest slowdown first, stopping at the first that fits (the
+    samples from the end of the stopping path back, where a path leaves first).
     """
     cfg = system.planner
     choices = np.asarray(system.controller.slowdowns, dtype=float)  # longest first
     return _choose_slowdown(
         np.ascontiguousarray(p_c, float), np.ascontiguousarray(v_c, float),
         np.ascontiguousarray(a_c, float), choices, cfg.workspace_radius, cfg.stage2_min_height,
-        np.linspace(0.0, 1.0, STOP_PATH_SAMPLES),
+        np.linspace(1.0, 0.0, STOP_PATH_SAMPLES),
     )
 
 
@@ -175,6 +182,18 @@ def start_times(
     return np.maximum(cands.t_c - duration, t_now)
 
 
+def _septic(p0, v0, a0, j0, p1, v1, a1, j1, duration) -> np.ndarray:
+    """:func:`paddlecatch.control.splines.septic_coefficients`, compiled (B, 8, 3)."""
+    out = np.empty((len(duration), 8, 3))
+    K.septic_rows(p0, v0, a0, j0, p1, v1, a1, j1, np.ascontiguousarray(duration, float),
+                  SEPTIC_END_INVERSE, out)
+    return out
+
+
+_ONE, _NIL = np.ones((1, 3)), np.zeros((1, 3))
+_END_WEIGHT = septic_coefficients(_NIL, _NIL, _NIL, _NIL, _ONE, _NIL, _NIL, _NIL, np.ones(1))[0, :, 0]
+
+
 class ReferenceFamily:
     """The references of one set of candidates at every ``match``, cheaply.
 
@@ -200,14 +219,11 @@ class ReferenceFamily:
         v0 = z if not moving else np.broadcast_to(v0_tip, (B, 3))
         a0 = z if not moving else np.broadcast_to(a0_tip, (B, 3))
         self.n_start = cands.face[:, None] * n0
-        self._start = septic_coefficients(np.broadcast_to(p0_tip, (B, 3)), v0, a0, z, z, z, z, z, T)
-        self._motion = septic_coefficients(
-            z, z, z, z, z, cands.v_ball, cands.a_ball,
-            stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown), T)
-        one, nil = np.ones((1, 3)), np.zeros((1, 3))
+        self._start = _septic(np.broadcast_to(p0_tip, (B, 3)), v0, a0, z, z, z, z, z, T)
+        jerk = stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown)
+        self._motion = _septic(z, z, z, z, z, cands.v_ball, cands.a_ball, jerk, T)
         # the end point enters every coefficient with a fixed weight (not scaled by T)
-        self._end_weight = septic_coefficients(nil, nil, nil, nil, one, nil, nil, nil,
-                                               np.ones(1))[0, :, 0]
+        self._end_weight = _END_WEIGHT
 
     def end(self, match: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """(B, 3) contact normal and tip intercept point [m] at ``match``."""

@@ -93,20 +93,24 @@ def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> n
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
+def _peak(base, slope, end, b, match, p0, p1, p2):
+    """max over the columns c of |base[b] + match slope[b] + p . end|: one kind's peak
+    (a plain loop over contiguous rows, which the compiler vectorises)."""
+    m = 0.0
+    for c in range(base.shape[1]):
+        v = base[b, c] + match * slope[b, c] + p0 * end[0, c] + p1 * end[1, c] + p2 * end[2, c]
+        m = max(m, abs(v))
+    return m
+
+
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
 def _worst_ratio(base1, slope1, end1, scale1, base2, slope2, end2, scale2, p_tip, match, out):
     """out[b] = max over the samples and joints of |base + match slope + p_tip end| / scale,
     for both kinds (speed, acceleration): :meth:`Prescreen.family` without temporaries."""
     for b in range(base1.shape[0]):
         p0, p1, p2 = p_tip[b, 0], p_tip[b, 1], p_tip[b, 2]
-        worst = 0.0
-        for base, slope, end, scale in ((base1, slope1, end1, scale1),
-                                        (base2, slope2, end2, scale2)):
-            m = 0.0
-            for c in range(base.shape[1]):
-                v = base[b, c] + match * slope[b, c] + p0 * end[0, c] + p1 * end[1, c] + p2 * end[2, c]
-                m = max(m, abs(v))
-            worst = max(worst, m / scale[b])
-        out[b] = worst
+        out[b] = max(_peak(base1, slope1, end1, b, match, p0, p1, p2) / scale1[b],
+                     _peak(base2, slope2, end2, b, match, p0, p1, p2) / scale2[b])
 
 
 class Prescreen:
