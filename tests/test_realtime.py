@@ -162,13 +162,13 @@ def test_reference_family_equals_direct_references_at_every_match(panda_system):
         v0, a0 = (None, None) if moving is None else moving
         family = ReferenceFamily(sy, cands, 0.0, tip.p_world_tip, tip.n_world, v0_tip=v0, a0_tip=a0)
         pre = Prescreen(sy, sy.q_start)
-        ratio = pre.family(family)
+        estimate = pre.family(family)
         sample = np.arange(0, len(cands), 5)
-        sample_ratio = pre.family(family, sample)
         for match in (1.0, *MATCH_LEVELS):
             want = _direct_references(sy, cands, tip.p_world_tip, tip.n_world, match, v0, a0)
             got = family.at(match)
             for a, b in zip(want[0] + want[1], got[0] + got[1]):
                 np.testing.assert_allclose(b, a, rtol=0, atol=1e-10)
-            assert np.array_equal(ratio(match) <= pre.bound, pre.keep(want[0]))
-            np.testing.assert_allclose(sample_ratio(match), ratio(match)[sample], rtol=1e-12)
+            assert np.array_equal(estimate.ratio(match) <= pre.bound, pre.keep(want[0]))
+            np.testing.assert_allclose(estimate.ratio_of(match, sample),
+                                       estimate.ratio(match)[sample], rtol=1e-12)

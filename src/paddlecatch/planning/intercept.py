@@ -207,15 +207,15 @@ def _select(system: CatchSystem, cands: Candidates, q0: np.ndarray, t0: float, r
 def make_plan(cands: Candidates, spline: InterceptSpline, ball_ref: BallStopReference, best: int,
               kappa: float, q_contact: np.ndarray, match: float = 1.0) -> InterceptPlan:
     """The :class:`InterceptPlan` of candidate ``best``."""
-    one = np.array([best])
+    one = slice(best, best + 1)
+    chosen = InterceptSpline(*(x[one].copy() for x in spline))
     return InterceptPlan(
         t_start=float(spline.t0[best]), t_c=float(cands.t_c[best]),
         p_ball=cands.p_ball[best].copy(), v_ball=cands.v_ball[best].copy(),
         a_ball=cands.a_ball[best].copy(),
-        p_tip=InterceptSpline(*(x[one] for x in spline)).at(cands.t_c[best]).p_d[0],
+        p_tip=chosen.coeffs[0].sum(axis=0),  # the spline at s = 1: its end point
         n_c=ball_ref.n_c[best].copy(), face=int(cands.face[best]),
         slowdown=float(cands.slowdown[best]), condition_number=kappa,
-        q_contact=np.array(q_contact, dtype=float),
-        spline=InterceptSpline(*(x[one] for x in spline)),
-        ball_ref=BallStopReference(*(x[one] for x in ball_ref)), match=float(match),
+        q_contact=np.array(q_contact, dtype=float), spline=chosen,
+        ball_ref=BallStopReference(*(x[one].copy() for x in ball_ref)), match=float(match),
     )

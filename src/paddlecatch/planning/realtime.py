@@ -43,6 +43,7 @@ import time
 import numpy as np
 
 from paddlecatch.ball.kernels import predict_flight_fast
+from paddlecatch.blas_threads import one_blas_thread
 from paddlecatch.ball.state import BallState
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.control.solve import SolverGains
@@ -73,7 +74,8 @@ class _Problem:
         self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT)
         self.prescreen = Prescreen(system, q0) if system.profile.enforce_limits else None
         # the prescreen's estimate at any match, its products done once for the plan
-        self.ratio = None if self.prescreen is None else self.prescreen.family(family)
+        self.estimate = None if self.prescreen is None else self.prescreen.family(family)
+        self.ratio = None if self.estimate is None else self.estimate.ratio
 
 
 class _Search:
@@ -216,6 +218,14 @@ def plan_realtime(
         face: keep this face (+1 / -1) - a replan keeps the face it holds.
     """
     tic = time.perf_counter()
+    with one_blas_thread():  # BLAS threads would take the cores from the rollouts
+        plan, reason, counts, path, infeasible = _plan(system, ball, t_now, q_now, strides, keep,
+                                                       dq_now, ddq_now, face)
+    return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
+
+
+def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
+    """:func:`plan_realtime`'s work: (plan, reason, counts, path, infeasible)."""
     q0 = system.q_start if q_now is None else np.asarray(q_now, float)
     moving = dq_now is not None
     path = predict_flight_fast(ball, system.planner.horizon, system.physics)
@@ -260,7 +270,7 @@ def plan_realtime(
                         f"{system.planner.max_partial_mismatch} m/s of relative speed at contact "
                         f"(what a bounce can leave for a second catch)")
             reason, infeasible = binding, True
-    return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
+    return plan, reason, counts, path, infeasible
 
 
 PREDICT_EVERY = 4  # candidates sampled for the partial match's first guess of its level
@@ -324,11 +334,10 @@ def _partial_match(problem: _Problem, strides, keep, counts):
         return plan, search
 
     sample = np.arange(0, n, PREDICT_EVERY)
-    sample_ratio = problem.prescreen.family(problem.family, sample)
     guess = len(MATCH_LEVELS) - 1
     for i, match in enumerate(MATCH_LEVELS):  # best first
-        capped = (1.0 - match) * speed[sample] <= cap
-        if capped.any() and np.min(sample_ratio(match)[capped]) <= margin:
+        capped = sample[(1.0 - match) * speed[sample] <= cap]
+        if len(capped) and np.min(problem.estimate.ratio_of(match, capped)) <= margin:
             guess = i
             break
     plan, search = search_level(guess)

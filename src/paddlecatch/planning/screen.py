@@ -93,24 +93,77 @@ def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> n
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
-def _peak(base, slope, end, b, match, p0, p1, p2):
-    """max over the columns c of |base[b] + match slope[b] + p . end|: one kind's peak
-    (a plain loop over contiguous rows, which the compiler vectorises)."""
+def _peak(base, slope, end, b, match, p0, p1, p2, first, stop):
+    """max over the columns first..stop-1 of |base[b] + match slope[b] + p . end|: one
+    kind's peak (a plain loop over a contiguous row, which the compiler vectorises)."""
     m = 0.0
-    for c in range(base.shape[1]):
+    for c in range(first, stop):
         v = base[b, c] + match * slope[b, c] + p0 * end[0, c] + p1 * end[1, c] + p2 * end[2, c]
         m = max(m, abs(v))
     return m
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
-def _worst_ratio(base1, slope1, end1, scale1, base2, slope2, end2, scale2, p_tip, match, out):
-    """out[b] = max over the samples and joints of |base + match slope + p_tip end| / scale,
-    for both kinds (speed, acceleration): :meth:`Prescreen.family` without temporaries."""
-    for b in range(base1.shape[0]):
-        p0, p1, p2 = p_tip[b, 0], p_tip[b, 1], p_tip[b, 2]
-        out[b] = max(_peak(base1, slope1, end1, b, match, p0, p1, p2) / scale1[b],
-                     _peak(base2, slope2, end2, b, match, p0, p1, p2) / scale2[b])
+def _worst_ratio(base, slope, end, T, p_ball, n_c, n_start, standoff, match, rows, out):
+    """out[i] = max over the samples and joints of |base + match slope + p_tip end|, the
+    first half of the columns (speeds) / T and the second (accelerations) / T^2, of
+    candidate b = rows[i], with p_tip its tip intercept point at ``match``:
+    :meth:`ReferenceFamily.end` (the blended normal; at full match the contact
+    normal itself) computed in place."""
+    half = base.shape[1] // 2
+    for i in range(len(rows)):
+        b = rows[i]
+        if match >= 1.0:
+            m0, m1, m2 = n_c[b, 0], n_c[b, 1], n_c[b, 2]
+        else:
+            m0 = match * n_c[b, 0] + (1.0 - match) * n_start[b, 0]
+            m1 = match * n_c[b, 1] + (1.0 - match) * n_start[b, 1]
+            m2 = match * n_c[b, 2] + (1.0 - match) * n_start[b, 2]
+            norm = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+            inv = 1.0 / norm if norm > 0.0 else 0.0
+            m0, m1, m2 = m0 * inv, m1 * inv, m2 * inv
+        p0 = p_ball[b, 0] - standoff * m0
+        p1 = p_ball[b, 1] - standoff * m1
+        p2 = p_ball[b, 2] - standoff * m2
+        speed = _peak(base, slope, end, b, match, p0, p1, p2, 0, half) / T[b]
+        accel = _peak(base, slope, end, b, match, p0, p1, p2, half, 2 * half) / (T[b] * T[b])
+        out[i] = max(speed, accel)
+
+
+class FamilyEstimate:
+    """The prescreen's estimate for every reference of a :class:`ReferenceFamily`:
+    :meth:`Prescreen.ratios` of its spline at any match, with the products done
+    once (the coefficients are linear in the match and the end point). A
+    candidate is kept where ``ratio <= bound``."""
+
+    def __init__(self, prescreen: Prescreen, family: ReferenceFamily):
+        self.bound = prescreen.bound
+        start, motion, weight = family.coefficient_parts()
+        B, K, _ = start.shape
+        T = family.cands.t_c - family.t_start
+        w_flat = np.zeros((3, 3 * K))  # p_tip (B, 3) -> its part of the flat coefficients
+        for x in range(3):
+            w_flat[x, x::3] = weight
+        # both parts and both kinds in one product: (2B, 3K) @ (3K, 2 x S x 7)
+        parts = np.concatenate([start.reshape(B, -1), motion.reshape(B, -1)]) @ prescreen.maps
+        self._args = (parts[:B], parts[B:], w_flat @ prescreen.maps, np.ascontiguousarray(T))
+        cands = family.cands
+        self._ends = (cands.p_ball, cands.n_c, np.ascontiguousarray(family.n_start), family.standoff)
+        self._all = np.arange(B)
+        self._memo: dict[float, np.ndarray] = {}
+
+    def ratio(self, match: float) -> np.ndarray:
+        """(B,) the estimated worst ratio of every candidate at ``match`` (memoised)."""
+        if match not in self._memo:
+            self._memo[match] = self.ratio_of(match, self._all)
+        return self._memo[match]
+
+    def ratio_of(self, match: float, rows: np.ndarray) -> np.ndarray:
+        """(len(rows),) the same for the candidates ``rows`` only."""
+        out = np.empty(len(rows))
+        _worst_ratio(*self._args, *self._ends, float(match),
+                     np.ascontiguousarray(rows, dtype=np.int64), out)
+        return out
 
 
 class Prescreen:
@@ -131,52 +184,27 @@ class Prescreen:
         lim = system.profile.limits
         self.bound = PRESCREEN_SLACK * system.planner.limit_margin
         P = prescreen_map(system, q0)
-        # (K*3, S*7) maps from a spline's coefficients (in s) to the joint velocity and
-        # acceleration at the samples, over the limits (then / T, T^2 to seconds)
+        # (3K, 2 x S x 7) maps from a spline's coefficients (in s) to the joint velocity
+        # (first half of the columns) and acceleration (second half) at the samples,
+        # over the limits (then / T, T^2 to seconds)
         K = 8  # the septic
         D1, D2 = _derivative_rows(K)
-        self._M1 = np.einsum("sk,xj->kxsj", D1, P.T / lim.dq_max).reshape(3 * K, -1)
-        self._M2 = np.einsum("sk,xj->kxsj", D2, P.T / lim.ddq_max).reshape(3 * K, -1)
+        self.maps = np.concatenate([np.einsum("sk,xj->kxsj", D1, P.T / lim.dq_max).reshape(3 * K, -1),
+                                    np.einsum("sk,xj->kxsj", D2, P.T / lim.ddq_max).reshape(3 * K, -1)],
+                                   axis=1)
 
     def ratios(self, spline: InterceptSpline) -> np.ndarray:
         """(2, B) estimated peak joint speed and acceleration of each candidate's
         stage 1 over Franka's limits."""
         c = spline.coeffs  # (B, K, 3)
         T = spline.t_c - spline.t0
-        flat = c.reshape(len(c), -1)
-        return np.stack([np.max(np.abs(flat @ self._M1), axis=1) / T,
-                         np.max(np.abs(flat @ self._M2), axis=1) / T**2])
+        est = np.abs(c.reshape(len(c), -1) @ self.maps)
+        half = est.shape[1] // 2
+        return np.stack([np.max(est[:, :half], axis=1) / T, np.max(est[:, half:], axis=1) / T**2])
 
-    def family(self, family: ReferenceFamily, rows: np.ndarray | None = None):
-        """``ratio(match)``: the worst of :meth:`ratios` for the family's spline at any
-        match (of the candidates ``rows``, default all), with the products done once
-        (the coefficients are linear in the match and the end point;
-        :class:`paddlecatch.planning.candidates.ReferenceFamily`). A candidate is
-        kept where ``ratio <= bound``."""
-        rows = slice(None) if rows is None else rows
-        start, motion, weight = family.coefficient_parts()
-        start, motion = start[rows], motion[rows]
-        B, K, _ = start.shape
-        T = (family.cands.t_c - family.t_start)[rows]
-        w_flat = np.zeros((3, 3 * K))  # p_tip (B, 3) -> its part of the flat coefficients
-        for x in range(3):
-            w_flat[x, x::3] = weight
-        parts = [(start.reshape(B, -1) @ M, motion.reshape(B, -1) @ M, w_flat @ M, T**power)
-                 for M, power in ((self._M1, 1), (self._M2, 2))]
-
-        (b1, s1, e1, t1), (b2, s2, e2, t2) = parts
-        memo: dict[float, np.ndarray] = {}
-
-        def ratio(match: float) -> np.ndarray:
-            if match not in memo:
-                p_tip = (family.end(match)[1] if isinstance(rows, slice)
-                         else family.end_points(match, rows))
-                out = np.empty(B)
-                _worst_ratio(b1, s1, e1, t1, b2, s2, e2, t2, p_tip, float(match), out)
-                memo[match] = out
-            return memo[match]
-
-        return ratio
+    def family(self, family: ReferenceFamily) -> FamilyEstimate:
+        """The estimate for every match of ``family``'s references."""
+        return FamilyEstimate(self, family)
 
     def keep(self, spline: InterceptSpline) -> np.ndarray:
         """(B,) the candidates whose estimates are within ``PRESCREEN_SLACK`` of the bound."""
