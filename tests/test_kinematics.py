@@ -87,3 +87,21 @@ def test_natural_length_is_mean_axis_distance(robot):
     tip = robot.tip_pose(robot.q_start).p_world_tip
     d = [np.linalg.norm(np.cross(tip - p, a)) for p, a in zip(points, axes)]
     assert robot.natural_length() == pytest.approx(np.mean(d), rel=1e-12)
+
+
+def test_condition_numbers_of_near_singular_and_singular_jacobians():
+    """Well conditioned, badly conditioned (kappa 1e7, where the Gram eigenvalues
+    lose digits) and rank-deficient task Jacobians against numpy's SVD."""
+    rng = np.random.default_rng(3)
+    U, _ = np.linalg.qr(rng.normal(size=(5, 5)))
+    V, _ = np.linalg.qr(rng.normal(size=(7, 7)))
+    rows = []
+    for smallest in (0.3, 1e-7, 0.0):
+        S = np.zeros((5, 7))
+        S[np.arange(5), np.arange(5)] = [1.0, 0.8, 0.6, 0.5, smallest]
+        rows.append(U @ S @ V.T)
+    J = np.stack(rows)
+    kappa = condition_numbers(J, 1.0)
+    assert kappa[0] == pytest.approx(np.linalg.cond(J[0]), rel=1e-9)
+    assert kappa[1] == pytest.approx(1e7, rel=1e-6)
+    assert kappa[2] > 1e12  # singular: infinite, or what rounding leaves of it

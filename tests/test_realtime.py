@@ -172,3 +172,8 @@ def test_reference_family_equals_direct_references_at_every_match(panda_system):
             assert np.array_equal(estimate.ratio(match) <= pre.bound, pre.keep(want[0]))
             np.testing.assert_allclose(estimate.ratio_of(match, sample),
                                        estimate.ratio(match)[sample], rtol=1e-12)
+            # exact: the direct spline's estimate; the pruning's own: the same up to the bound
+            direct = np.max(pre.ratios(want[0]), axis=0)
+            np.testing.assert_allclose(estimate.ratio_of(match, exact=True), direct, rtol=1e-9)
+            within = direct <= pre.bound
+            np.testing.assert_allclose(estimate.ratio(match)[within], direct[within], rtol=1e-9)

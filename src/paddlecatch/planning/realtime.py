@@ -44,12 +44,14 @@ import numpy as np
 
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.blas_threads import one_blas_thread
+from paddlecatch.identity_cache import by_identity
 from paddlecatch.ball.state import BallState
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.control.solve import SolverGains
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
+from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.intercept import PlanResult, _reason, accept, limit_ratios, make_plan
 from paddlecatch.planning.screen import PARTIAL_SCREEN_DT, Prescreen, screen_system
 from paddlecatch.planning.system import CatchSystem
@@ -61,6 +63,7 @@ from paddlecatch.robot.profiles import get_profile
 LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
 REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
+BINDING_PICKS = 8  # stretches of the path whose gentlest candidates may word an infeasible plan
 
 
 class _Problem:
@@ -399,26 +402,48 @@ def ideal_counterpart(system: CatchSystem) -> CatchSystem:
                                controller=dataclasses.replace(ctrl, gains=gains))
 
 
+@by_identity
+def _without_limits(system: CatchSystem) -> CatchSystem:
+    """The same system and controller with the ``ideal`` profile: no limits enforced."""
+    return dataclasses.replace(system, profile=get_profile("ideal"))
+
+
 def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.ndarray,
                   search: _Search | None = None) -> str:
     """Why a limited arm cannot catch a ball the ideal arm can: the limit it would
     break, in words ("" when the arm cannot catch it even without the limits).
 
     With ``search`` (the full-match search that found nothing within the limits)
-    the words come from its gentlest candidate - the least estimated joint speed
+    the words come from its gentlest candidate that the same controller, with the
+    limits not enforced, catches. The gentlest - the least estimated joint speed
     and acceleration (the plan's :class:`paddlecatch.planning.screen.Prescreen`) -
-    unrolled whole by the same controller with the limits not enforced: one
-    rollout. When that candidate fails for another reason, the ideal arm's own
-    plan decides (a whole search).
+    of each of ``BINDING_PICKS`` stretches of the path are screened (the gentlest
+    of all often lies where the arm is stretched or the disc low, and fails there
+    for another reason) up to the intercept, and those the screen passes unrolled
+    whole, gentlest first, ``LAZY_BATCH`` at a time. When none is caught, the ideal arm's own plan
+    decides (a whole search).
     """
     if search is not None:
-        free = dataclasses.replace(system, profile=get_profile("ideal"))  # same controller, no limits
-        i = int(np.argmin(search.problem.ratio(1.0)))
-        rollout = fast_rollout(free, q0, t_now, search.cands.face, search.spline, search.ball_ref,
-                               rows=np.array([i]))
-        if np.logical_and.reduce(list(accept(free, rollout).values()))[0]:
-            return _limit_words(system, "the gentlest", float(search.cands.t_c[i]),
-                                search.cands.v_ball[i], rollout)
+        free = _without_limits(system)  # the same controller
+        cands = search.cands
+        estimate = search.problem.estimate.ratio_of(1.0, exact=True)
+        stretches = np.array_split(np.arange(len(estimate)), min(BINDING_PICKS, len(estimate)))
+        picks = np.array([part[np.argmin(estimate[part])] for part in stretches])
+        picks = picks[np.argsort(estimate[picks], kind="stable")]
+        screen = screen_system(free)
+        screened = fast_rollout(screen, q0, t_now, cands.face, search.spline, search.ball_ref,
+                                stage1_only=True, rows=picks)
+        picks = picks[np.logical_and.reduce(list(accept(screen, screened, stage1_only=True).values()))]
+        for start in range(0, len(picks), LAZY_BATCH):
+            rows = picks[start:start + LAZY_BATCH]
+            rollout = fast_rollout(free, q0, t_now, cands.face, search.spline, search.ball_ref,
+                                   rows=rows)
+            caught = np.flatnonzero(np.logical_and.reduce(list(accept(free, rollout).values())))
+            if len(caught):
+                k = int(caught[0])
+                return _limit_words(system, "the gentlest", float(cands.t_c[rows[k]]),
+                                    cands.v_ball[rows[k]],
+                                    RolloutResult(*(x[k:k + 1] for x in rollout)))
     ideal = ideal_counterpart(system)
     plan = plan_realtime(ideal, ball, t_now, q0).plan
     if plan is None:

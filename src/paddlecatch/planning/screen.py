@@ -104,12 +104,14 @@ def _peak(base, slope, end, b, match, p0, p1, p2, first, stop):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
-def _worst_ratio(base, slope, end, T, p_ball, n_c, n_start, standoff, match, rows, out):
+def _worst_ratio(base, slope, end, T, p_ball, n_c, n_start, standoff, match, rows, cutoff, out):
     """out[i] = max over the samples and joints of |base + match slope + p_tip end|, the
     first half of the columns (speeds) / T and the second (accelerations) / T^2, of
     candidate b = rows[i], with p_tip its tip intercept point at ``match``:
     :meth:`ReferenceFamily.end` (the blended normal; at full match the contact
-    normal itself) computed in place."""
+    normal itself) computed in place. Where the accelerations (the kind that binds
+    more often) already exceed ``cutoff``, out[i] is their ratio alone: exact up to
+    ``cutoff``, above it beyond."""
     half = base.shape[1] // 2
     for i in range(len(rows)):
         b = rows[i]
@@ -125,9 +127,11 @@ def _worst_ratio(base, slope, end, T, p_ball, n_c, n_start, standoff, match, row
         p0 = p_ball[b, 0] - standoff * m0
         p1 = p_ball[b, 1] - standoff * m1
         p2 = p_ball[b, 2] - standoff * m2
-        speed = _peak(base, slope, end, b, match, p0, p1, p2, 0, half) / T[b]
         accel = _peak(base, slope, end, b, match, p0, p1, p2, half, 2 * half) / (T[b] * T[b])
-        out[i] = max(speed, accel)
+        if accel > cutoff:
+            out[i] = accel
+        else:
+            out[i] = max(accel, _peak(base, slope, end, b, match, p0, p1, p2, 0, half) / T[b])
 
 
 class FamilyEstimate:
@@ -153,16 +157,21 @@ class FamilyEstimate:
         self._memo: dict[float, np.ndarray] = {}
 
     def ratio(self, match: float) -> np.ndarray:
-        """(B,) the estimated worst ratio of every candidate at ``match`` (memoised)."""
+        """(B,) the estimated worst ratio of every candidate at ``match`` (memoised):
+        exact up to ``bound``, somewhere above it beyond (what the pruning needs)."""
         if match not in self._memo:
             self._memo[match] = self.ratio_of(match, self._all)
         return self._memo[match]
 
-    def ratio_of(self, match: float, rows: np.ndarray) -> np.ndarray:
-        """(len(rows),) the same for the candidates ``rows`` only."""
+    def ratio_of(self, match: float, rows: np.ndarray | None = None,
+                 exact: bool = False) -> np.ndarray:
+        """(len(rows),) the same for the candidates ``rows`` only (default all);
+        ``exact``: exact beyond ``bound`` too."""
+        rows = self._all if rows is None else rows
         out = np.empty(len(rows))
         _worst_ratio(*self._args, *self._ends, float(match),
-                     np.ascontiguousarray(rows, dtype=np.int64), out)
+                     np.ascontiguousarray(rows, dtype=np.int64),
+                     np.inf if exact else self.bound, out)
         return out
 
 

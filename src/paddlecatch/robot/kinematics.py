@@ -90,12 +90,22 @@ def task_jacobian(J_world_tip: np.ndarray, R_world_face: np.ndarray) -> np.ndarr
 
 def condition_numbers(J_task: np.ndarray, length_scale: float) -> np.ndarray:
     """(B,) condition numbers of task Jacobians with position rows divided by
-    ``length_scale`` [m]."""
+    ``length_scale`` [m].
+
+    From the eigenvalues of the (B, 5, 5) Gram matrices J J^T (the squared
+    singular values; half the time of a batched SVD); a row whose squared
+    condition number passes 1e10, where those lose digits, takes the SVD."""
     scaled = J_task.copy()
     scaled[:, :3] /= length_scale
-    s = np.linalg.svd(scaled, compute_uv=False)
-    with np.errstate(divide="ignore"):
-        return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    eig = np.linalg.eigvalsh(scaled @ scaled.transpose(0, 2, 1))
+    kappa = np.empty(len(scaled))
+    good = eig[:, 0] > 1e-10 * eig[:, -1]
+    kappa[good] = np.sqrt(eig[good, -1] / eig[good, 0])
+    if not good.all():
+        s = np.linalg.svd(scaled[~good], compute_uv=False)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa[~good] = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    return kappa
 
 
 __all__ = ["BatchKinematics", "task_jacobian", "condition_numbers"]
