@@ -53,7 +53,7 @@ from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.intercept import PlanResult, _reason, accept, limit_ratios, make_plan
-from paddlecatch.planning.screen import PARTIAL_SCREEN_DT, Prescreen, screen_system
+from paddlecatch.planning.screen import PARTIAL_SCREEN_DT, prescreen_at, screen_system
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.robot.kinematics import condition_numbers
 from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
@@ -75,7 +75,7 @@ class _Problem:
         self.dq0, self.ddq0 = dq0, ddq0
         self.screen = screen_system(system)
         self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT)
-        self.prescreen = Prescreen(system, q0) if system.profile.enforce_limits else None
+        self.prescreen = prescreen_at(system, q0) if system.profile.enforce_limits else None
         # the prescreen's estimate at any match, its products done once for the plan
         self.estimate = None if self.prescreen is None else self.prescreen.family(family)
         self.ratio = None if self.estimate is None else self.estimate.ratio
@@ -134,14 +134,19 @@ class _Search:
         return result, ok
 
     def evaluate(self, rows: np.ndarray) -> None:
-        """Screened stage-1 condition numbers of ``rows`` (inf where the screen rejects)."""
+        """Screened stage-1 condition numbers of ``rows`` (inf where the screen rejects;
+        0 where a partial match passes it)."""
         rows = rows[np.isnan(self.kappa[rows])]
         if not len(rows):
             return
         # a partial match screens its follow-through too (its limits bind as often)
         result, ok = self.rollout(rows, stage1_only=not self.follow_through, system=self.screen)
         kappa = np.full(len(rows), np.inf)
-        if ok.any():
+        if ok.any() and self.follow_through:
+            # a partial match ranks by relative speed, which distinct path times never tie:
+            # the condition number would only break ties (the plan carries its exact one)
+            kappa[ok] = 0.0
+        elif ok.any():
             kappa[ok] = condition_numbers(result.J_task_contact[ok], self.system.length_scale)
         self.kappa[rows] = kappa
         if self.system.profile.enforce_limits:

@@ -87,6 +87,17 @@ def _derivative_rows(n_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
     return d1, d2
 
 
+def prescreen_at(system: CatchSystem, q0: np.ndarray) -> Prescreen:
+    """The :class:`Prescreen` of ``system`` at ``q0`` (kept: a plan from the start
+    pose, the usual one, finds it made)."""
+    return _prescreen_at(system, np.ascontiguousarray(q0, dtype=float).tobytes())
+
+
+@by_identity
+def _prescreen_at(system: CatchSystem, q0_bytes: bytes) -> Prescreen:
+    return Prescreen(system, np.frombuffer(q0_bytes))
+
+
 def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> np.ndarray:
     """(B,) candidates worth unrolling under the limits: :meth:`Prescreen.keep`."""
     return Prescreen(system, q0).keep(spline)
