@@ -46,3 +46,14 @@ def test_feasible_command_passes_unchanged():
     q = READY_POSE.copy()
     out = [limiter(c, q) for c in commands[:200]]
     assert np.allclose(out[-1], commands[199], atol=1e-9)
+
+
+def test_at_rest_only_when_command_and_acceleration_are_zero():
+    limiter = JointLimiter(LIM, DT)
+    q = np.zeros(7)
+    assert limiter.at_rest
+    limiter(np.full(7, 0.5), q)
+    assert not limiter.at_rest
+    for _ in range(2000):  # ask for rest until it gets there
+        limiter(np.zeros(7), q)
+    assert limiter.at_rest and not limiter.v.any() and not limiter.a.any()

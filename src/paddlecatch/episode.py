@@ -27,6 +27,7 @@ import numpy as np
 from paddlecatch.ball.kernels import step_ball_fast as step_ball
 from paddlecatch.ball.physics import ContactEvent, Disc
 from paddlecatch.ball.scenarios import Scenario
+from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
 from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.phases import Phase
@@ -228,8 +229,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
 
 def _offset(p_ball: np.ndarray, disc: Disc) -> float:
     """Distance of the ball centre's projection on the face plane from the disc centre [m]."""
-    local = disc.R_world.T @ (p_ball - disc.p_world)
-    return float(np.hypot(local[0], local[1]))
+    return float(K.face_offsets(p_ball, disc.p_world, disc.R_world)[1])
 
 
 def _finished(catcher: Catcher, t: float, system: CatchSystem) -> bool:

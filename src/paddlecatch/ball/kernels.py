@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from paddlecatch.ball.params import PhysicsConfig
+from paddlecatch.ball.physics import EVENTS, StepResult
 from paddlecatch.ball.state import BallState
 from paddlecatch.identity_cache import by_identity
 
@@ -155,8 +156,6 @@ _NO_DISC = (False, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), 0.0, 0.0, 0
 
 def step_ball_fast(state: BallState, disc, cfg: PhysicsConfig):
     """:func:`paddlecatch.ball.physics.step_ball`, compiled (returns a ``StepResult``)."""
-    from paddlecatch.ball.physics import EVENTS, StepResult
-
     if disc is None:
         args = _NO_DISC
     else:

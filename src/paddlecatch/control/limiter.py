@@ -50,7 +50,10 @@ def limit_command(dq_des, q, v, a, lim, dt, dq_out, a_out):
         dq_des: (7,) desired joint velocity [rad/s]; q: (7,) joint position [rad];
         v, a: (7,) last command and its acceleration [rad/s, rad/s^2];
         lim: :func:`limit_arrays`; dt: tick [s].
+
+    Returns whether the command and its acceleration are all zero (at rest).
     """
+    rest = True
     for i in range(7):
         v_max, a_max, j_max, a_brake = lim[2, i], lim[3, i], lim[4, i], lim[5, i]
         room_hi = max(lim[1, i] - q[i] - max(v[i], 0.0) * dt, 0.0)
@@ -68,6 +71,8 @@ def limit_command(dq_des, q, v, a, lim, dt, dq_out, a_out):
         a_new = min(max(a_new, -a_max), a_max)
         a_out[i] = a_new
         dq_out[i] = v[i] + a_new * dt
+        rest = rest and a_new == 0.0 and dq_out[i] == 0.0
+    return rest
 
 
 class JointLimiter:
@@ -82,15 +87,12 @@ class JointLimiter:
         self.dt = dt
         self.v = np.zeros(7)
         self.a = np.zeros(7)
+        self.at_rest = True  # the last command and its acceleration are zero
 
     def __call__(self, dq_des: np.ndarray, q: np.ndarray) -> np.ndarray:
         """The limited joint velocity command (7,) [rad/s] for desired ``dq_des`` at ``q``."""
         out, acc = np.empty(7), np.empty(7)
-        limit_command(np.asarray(dq_des, float), np.asarray(q, float), self.v, self.a, self.lim,
-                      self.dt, out, acc)
+        self.at_rest = limit_command(np.asarray(dq_des, float), np.asarray(q, float), self.v,
+                                     self.a, self.lim, self.dt, out, acc)
         self.v, self.a = out, acc  # replaced, never changed in place: no copy needed
         return out
-
-    @property
-    def at_rest(self) -> bool:
-        return not (self.v.any() or self.a.any())
