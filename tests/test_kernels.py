@@ -159,3 +159,43 @@ def test_septic_rows_match_numpy():
     out = np.empty((B, 8, 3))
     K.septic_rows(*ends, T, SEPTIC_END_INVERSE, out)
     assert np.allclose(out, septic_coefficients(*ends, T), rtol=1e-12, atol=1e-12)
+
+
+def test_world_step_is_arm_kinematics_then_ball_step(system):
+    """The fused step equals its parts: q + dq dt, the kinematics there, the paddle's
+    mean velocity over the step, and the ball's step against it (a ball resting on
+    the face, so the contact branch runs, and one in flight)."""
+    from paddlecatch.ball.kernels import step_ball_fast
+    from paddlecatch.ball.physics import Disc
+    from paddlecatch.ball.state import BallState
+    from paddlecatch.world_step import world_step
+
+    paddle, dt = system.robot.paddle, system.physics.dt
+    for trial in range(6):
+        q = system.q_start + RNG.normal(scale=0.3, size=7)
+        dq = RNG.normal(scale=0.5, size=7)
+        face = 1.0 if trial % 2 else -1.0
+        arm = system.arm_at(q, face)
+        n = arm.R_world_face[0, :, 2]
+        p_ball = arm.p_world_tip[0] + (system.standoff - 0.004 if trial < 3 else 0.2) * n
+        ball = BallState(p_ball, RNG.normal(scale=0.3, size=3), RNG.normal(scale=2.0, size=3))
+        got = world_step(system, q, dq, face, arm, ball)
+        q1 = q + dt * dq
+        want_arm = system.arm_at(q1, face)
+        v_tip = (want_arm.p_world_tip[0] - arm.p_world_tip[0]) / dt
+        w_tip = want_arm.J_world_tip[0, 3:] @ dq
+        disc = Disc(want_arm.p_world_tip[0], want_arm.R_world_face[0], v_tip, w_tip,
+                    paddle.radius, paddle.thickness, paddle.restitution, paddle.friction)
+        want = step_ball_fast(ball, disc, system.physics)
+        np.testing.assert_allclose(got.q, q1, rtol=0, atol=1e-15)
+        for a, b in zip(got.arm, want_arm):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got.v_tip, v_tip, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(got.w_tip, w_tip, rtol=0, atol=1e-12)
+        assert got.ball.paddle_event == want.paddle_event
+        assert got.ball.ground_event == want.ground_event
+        for a, b in zip(got.ball.state + (got.ball.paddle_gap_raw, got.ball.u_paddle),
+                        want.state + (want.paddle_gap_raw, want.u_paddle)):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+        if trial < 3:
+            assert want.paddle_gap_raw <= 0.0  # the contact branch was exercised

@@ -14,7 +14,8 @@ hands the new plan over (``Episode.replans`` records each).
 
 Planning is :func:`paddlecatch.planning.realtime.plan_realtime`; kinematics, the
 controller tick and the ball step run compiled (:mod:`paddlecatch.control.kernels`,
-:mod:`paddlecatch.ball.kernels`), each checked against its numpy reference.
+:mod:`paddlecatch.ball.kernels`), each checked against its numpy reference;
+steps 2-3 are one compiled call (:mod:`paddlecatch.world_step`).
 """
 
 from __future__ import annotations
@@ -24,8 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from paddlecatch.ball.kernels import step_ball_fast as step_ball
-from paddlecatch.ball.physics import ContactEvent, Disc
+from paddlecatch.ball.physics import ContactEvent
 from paddlecatch.ball.scenarios import Scenario
 from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
@@ -35,6 +35,7 @@ from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.intercept import PlanResult
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
+from paddlecatch.world_step import world_step
 
 NO_PLAN_DURATION = 2.5
 MAX_REPLAN_TRIES = 20  # replan attempts per episode, successful or not (one per separation)
@@ -170,7 +171,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
         limiter=JointLimiter(system.profile.limits, dt) if system.profile.enforce_limits else None,
         paddle_radius=system.robot.paddle.radius, replan_enabled=max_replans > 0,
     )
-    face = np.array([float(catcher.face)])
+    face = float(catcher.face)
     duration = _duration(system, plan) if max_duration is None else max_duration
     steps = int(round(duration / dt))
     capacity = steps + (0 if max_duration is not None else
@@ -178,8 +179,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     rec = _Recorder()
     replans = []
     q = system.q_start.copy()
-    arm = system.arm_at(q, face[0])
-    paddle = system.robot.paddle
+    arm = system.arm_at(q, face)
     rec.add(0.0, q, np.zeros(7), arm.p_world_tip[0], np.zeros(3), arm.R_world_face[0],
             ball.p_world, ball.v_world, ball.w_world, int(catcher.phase), False, 0, 0,
             np.zeros(3), np.nan, np.inf)
@@ -203,21 +203,15 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
                 catcher.needs_replan = False
                 catcher.replan_enabled = False
         dq = catcher.tick(t, q, arm, ball.p_world, ball.v_world)
-        q = q + dt * dq
-        new_arm = system.arm_at(q, face[0])
-        v_tip = (new_arm.p_world_tip[0] - arm.p_world_tip[0]) / dt
-        w_tip = new_arm.J_world_tip[0, 3:] @ dq
-        arm = new_arm
-        disc = Disc(arm.p_world_tip[0], arm.R_world_face[0], v_tip, w_tip, paddle.radius,
-                    paddle.thickness, paddle.restitution, paddle.friction)
-        step = step_ball(ball, disc, physics)
+        q, arm, v_tip, _, step = world_step(system, q, dq, face, arm, ball)  # steps 2-3
         ball = step.state
+        p_tip, R_face = arm.p_world_tip[0], arm.R_world_face[0]
         touching = step.paddle_gap_raw <= physics.contact_tolerance
         rec.add(  # in the order of _Recorder.FIELDS
-            (k + 1) * dt, q, dq, arm.p_world_tip[0], v_tip, arm.R_world_face[0], ball.p_world,
-            ball.v_world, ball.w_world, int(catcher.phase), touching, int(step.paddle_event),
-            int(step.ground_event), step.u_paddle,
-            _offset(ball.p_world, disc) if touching else np.nan, step.paddle_gap_raw,
+            (k + 1) * dt, q, dq, p_tip, v_tip, R_face, ball.p_world, ball.v_world, ball.w_world,
+            int(catcher.phase), touching, int(step.paddle_event), int(step.ground_event),
+            step.u_paddle, K.face_offsets(ball.p_world, p_tip, R_face)[1] if touching else np.nan,
+            step.paddle_gap_raw,
         )
         k += 1
         if _finished(catcher, k * dt, system):
@@ -225,11 +219,6 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     return Episode(**rec.finish(), plan=plan, scenario=scenario, system=system,
                    face=catcher.face, arm_stopped_t=catcher.arm_stopped_t,
                    frozen_t=catcher.frozen_t, replans=tuple(replans))
-
-
-def _offset(p_ball: np.ndarray, disc: Disc) -> float:
-    """Distance of the ball centre's projection on the face plane from the disc centre [m]."""
-    return float(K.face_offsets(p_ball, disc.p_world, disc.R_world)[1])
 
 
 def _finished(catcher: Catcher, t: float, system: CatchSystem) -> bool:

@@ -145,7 +145,7 @@ def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thicknes
 
 
 @by_identity
-def _physics_args(cfg: PhysicsConfig) -> tuple:
+def physics_args(cfg: PhysicsConfig) -> tuple:
     """The kernel's physics arguments of ``cfg`` (frozen: computed once per object)."""
     return (cfg.dt, cfg.gravity, cfg.drag_per_mass, cfg.ball_radius, cfg.ground_restitution,
             cfg.ground_friction, cfg.rest_speed, cfg.stickiness, cfg.ball_inertia_factor)
@@ -162,5 +162,5 @@ def step_ball_fast(state: BallState, disc, cfg: PhysicsConfig):
         args = (True, disc.p_world, disc.R_world, disc.v_world, disc.w_world, disc.radius,
                 disc.thickness, disc.restitution, disc.friction)
     p, v, w, pe, ge, gap, u, n = step_ball_kernel(
-        state.p_world, state.v_world, state.w_world, *args, *_physics_args(cfg))
+        state.p_world, state.v_world, state.w_world, *args, *physics_args(cfg))
     return StepResult(BallState(p, v, w), EVENTS[pe], EVENTS[ge], max(gap, 0.0), gap, u, n)
