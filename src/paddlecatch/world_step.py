@@ -24,13 +24,14 @@ from paddlecatch.ball.physics import EVENTS, StepResult
 from paddlecatch.ball.state import BallState
 from paddlecatch.control import kernels as K
 from paddlecatch.control.tracking import ArmKinematics
+from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.system import CatchSystem
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _world_step(q, dq, dt, face, Rp, pp, R7, p7, work, p_tip_prev, p_ball, v_ball, w_ball,
-                d_radius, d_thickness, d_e, d_mu, g, k_drag, r, e_ground, mu_ground, rest_speed,
-                stickiness, k_inertia, q_new, p_tip, R_face, J, v_tip, w_tip):
+def _world_step(q, dq, face, p_tip_prev, p_ball, v_ball, w_ball, q_new, p_tip, R_face, J, v_tip,
+                w_tip, Rp, pp, R7, p7, work, d_radius, d_thickness, d_e, d_mu, dt, g, k_drag, r,
+                e_ground, mu_ground, rest_speed, stickiness, k_inertia):
     """Fills q_new, the paddle's pose (p_tip, R_face, J) at q_new and its velocity
     (v_tip, w_tip); returns the ball step's results (as ``step_ball_kernel``)."""
     for j in range(7):
@@ -45,6 +46,16 @@ def _world_step(q, dq, dt, face, Rp, pp, R7, p7, work, p_tip_prev, p_ball, v_bal
     return step_ball_kernel(p_ball, v_ball, w_ball, True, p_tip, R_face, v_tip, w_tip, d_radius,
                             d_thickness, d_e, d_mu, dt, g, k_drag, r, e_ground, mu_ground,
                             rest_speed, stickiness, k_inertia)
+
+
+@by_identity
+def _constants(system: CatchSystem) -> tuple:
+    """The kernel's arguments that do not change: the robot's kinematics and scratch
+    space, the paddle, the physics (computed once per system)."""
+    kin, paddle = system.kinematics, system.robot.paddle
+    return (kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip,
+            system._fk_work, paddle.radius, paddle.thickness, paddle.restitution, paddle.friction,
+            *physics_args(system.physics))
 
 
 class WorldStep(NamedTuple):
@@ -64,15 +75,11 @@ def world_step(system: CatchSystem, q: np.ndarray, dq: np.ndarray, face: float,
     """Advance the arm at ``q`` [rad] (kinematics ``arm``) by the command ``dq`` [rad/s]
     and the ball ``ball`` by one ``system.physics.dt`` against the paddle (face
     +1 / -1)."""
-    kin, paddle, physics = system.kinematics, system.robot.paddle, system.physics
     q_new, p, R, J = np.empty(7), np.empty(3), np.empty((3, 3)), np.empty((6, 7))
     v_tip, w_tip = np.empty(3), np.empty(3)
-    dt = physics.dt
     p_b, v_b, w_b, pe, ge, gap, u, n = _world_step(
-        q, dq, dt, float(face), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
-        kin.p_link7_tip, system._fk_work, arm.p_world_tip[0], ball.p_world, ball.v_world,
-        ball.w_world, paddle.radius, paddle.thickness, paddle.restitution, paddle.friction,
-        *physics_args(physics)[1:], q_new, p, R, J, v_tip, w_tip)
+        q, dq, face, arm.p_world_tip[0], ball.p_world, ball.v_world, ball.w_world,
+        q_new, p, R, J, v_tip, w_tip, *_constants(system))
     step = StepResult(BallState(p_b, v_b, w_b), EVENTS[pe], EVENTS[ge], max(gap, 0.0), gap, u, n)
     return WorldStep(q_new, ArmKinematics(p[None], R[None], J[None]), v_tip, w_tip, step)
 
