@@ -24,8 +24,14 @@ fewer ticks:
    the paddle's follow-through after contact - stays within the limits, and among
    those the candidate that leaves the least relative speed (then the lowest
    condition number); see :func:`_partial_match` for how the levels are searched.
-   The ball will bounce; the catcher replans from the ball's new state
-   (:mod:`paddlecatch.control.catcher`).
+   Its screen runs at 10 ms and includes the follow-through. The ball will
+   bounce; the catcher replans from the ball's new state
+   (:mod:`paddlecatch.control.catcher`);
+7. ``panda`` profile, when not even a partial match fits: ``infeasible``, in
+   words that name the binding limit (:func:`binding_limit`).
+
+The whole plan runs with one BLAS thread (:mod:`paddlecatch.blas_threads`): the
+rollouts have the cores.
 
 A replan starts from a moving arm (``dq_now``, ``ddq_now``): stage 1 then
 starts at once from the tip's current velocity and acceleration, with the
@@ -43,17 +49,22 @@ import time
 import numpy as np
 
 from paddlecatch.ball.kernels import predict_flight_fast
-from paddlecatch.blas_threads import one_blas_thread
-from paddlecatch.identity_cache import by_identity
 from paddlecatch.ball.state import BallState
+from paddlecatch.blas_threads import one_blas_thread
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.control.solve import SolverGains
+from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
-from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.intercept import PlanResult, _reason, accept, limit_ratios, make_plan
-from paddlecatch.planning.screen import PARTIAL_SCREEN_DT, prescreen_at, screen_system
+from paddlecatch.planning.rollout import RolloutResult
+from paddlecatch.planning.screen import (
+    PARTIAL_SCREEN_DT,
+    PARTIAL_SCREEN_LIMIT_SLACK,
+    prescreen_at,
+    screen_system,
+)
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.robot.kinematics import condition_numbers
 from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
@@ -74,7 +85,7 @@ class _Problem:
         self.system, self.q0, self.t0, self.cands, self.family = system, q0, t0, cands, family
         self.dq0, self.ddq0 = dq0, ddq0
         self.screen = screen_system(system)
-        self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT)
+        self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT, PARTIAL_SCREEN_LIMIT_SLACK)
         self.prescreen = prescreen_at(system, q0) if system.profile.enforce_limits else None
         # the prescreen's estimate at any match, its products done once for the plan
         self.estimate = None if self.prescreen is None else self.prescreen.family(family)

@@ -28,14 +28,19 @@ from paddlecatch.planning.system import CatchSystem
 SCREEN_DT = 0.005  # s: the screen's control step (5 ticks in one)
 PARTIAL_SCREEN_DT = 0.01  # s: the partial match's screen (peaks within 1.5 % above, 10 % below)
 SCREEN_LIMIT_SLACK = 1.03  # the screen aborts past this times the margin (its peaks: +1.5 % / -5 % of the 1 ms rollout's where the limits decide, tested)
+# The partial match's screen aborts at the margin itself: over 200 random gentle lobs, none of
+# the 200 candidates it put within its slack past the margin passed the 1 ms rollout.
+PARTIAL_SCREEN_LIMIT_SLACK = 1.0
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
 @by_identity
-def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
+def screen_system(system: CatchSystem, dt: float = SCREEN_DT,
+                  slack: float = SCREEN_LIMIT_SLACK) -> CatchSystem:
     """The closed loop the screen unrolls: the same controller at ``dt`` [s]
     (its error gains scaled by the 1 ms dt / dt so a step corrects the same share
-    of the error), with tolerances that only reject gross failures.
+    of the error), with tolerances that only reject gross failures, aborting a
+    candidate past ``slack`` times the limit margin.
 
     Its contact configuration gives the condition number to 0.3 % (median; 2 %
     at worst) and its peak joint speed and acceleration to about 1 % of the 1 ms
@@ -50,7 +55,7 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT) -> CatchSystem:
                                 k_normal=gains.k_normal * scale)
     p = system.planner
     planner = dataclasses.replace(
-        p, limit_margin=p.limit_margin * SCREEN_LIMIT_SLACK,
+        p, limit_margin=p.limit_margin * slack,
         max_track_error=p.max_track_error * SCREEN_TRACK_SLACK,
         max_normal_error=p.max_normal_error * SCREEN_TRACK_SLACK,
         contact_position_error=p.contact_position_error * SCREEN_TRACK_SLACK**2,
