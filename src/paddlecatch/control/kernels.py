@@ -215,15 +215,22 @@ def spline_into(t, dt, t0, t_c, coeffs, n0, axis, angle, p_d, v_d, n_d, w_d):
 
 
 @njit(**JIT)
+def stop_position(w, T, p_c, v_c, a_c, r):
+    """Axis r of the stage-2 ball reference's position, w = 1 - s (s = tau / T in [0, 1])."""
+    w4 = w**4
+    b = 3.0 * v_c[r] + T * a_c[r]
+    return p_c[r] + T * (v_c[r] * (1.0 - w4) / 4.0 + b * (1.0 / 20.0 - w4 / 4.0 + w4 * w / 5.0))
+
+
+@njit(**JIT)
 def stop_into(t, t_c, slowdown, p_c, v_c, a_c, p_ref, v_ref, a_ref):
     """Stage-2 ball reference (position, velocity, acceleration) at t."""
     T = slowdown
     s = min(max(max(t - t_c, 0.0) / T, 0.0), 1.0)
     w = 1.0 - s
-    w4 = w**4
     for r in range(3):
         b = 3.0 * v_c[r] + T * a_c[r]
-        p_ref[r] = p_c[r] + T * (v_c[r] * (1.0 - w4) / 4.0 + b * (1.0 / 20.0 - w4 / 4.0 + w4 * w / 5.0))
+        p_ref[r] = stop_position(w, T, p_c, v_c, a_c, r)
         v_ref[r] = w**3 * (v_c[r] + b * s)
         a_ref[r] = w**2 * (b - 3.0 * v_c[r] - 4.0 * b * s) / T
 

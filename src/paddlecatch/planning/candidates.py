@@ -107,13 +107,14 @@ def choose_slowdown(
 @njit(cache=True, nogil=True, error_model="numpy")
 def _choose_slowdown(p_c, v_c, a_c, choices, radius, min_height, samples):
     out = np.full(len(p_c), np.nan)
-    p, v, a = np.empty(3), np.empty(3), np.empty(3)
     for b in range(len(p_c)):
         for T in choices:
             fits = True
-            for s in samples:
-                K.stop_into(s * T, 0.0, T, p_c[b], v_c[b], a_c[b], p, v, a)
-                if np.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2) > radius or p[2] < min_height:
+            for s in samples:  # the position of K.stop_into at tau = s T
+                x = K.stop_position(1.0 - s, T, p_c[b], v_c[b], a_c[b], 0)
+                y = K.stop_position(1.0 - s, T, p_c[b], v_c[b], a_c[b], 1)
+                z = K.stop_position(1.0 - s, T, p_c[b], v_c[b], a_c[b], 2)
+                if np.sqrt(x * x + y * y + z * z) > radius or z < min_height:
                     fits = False
                     break
             if fits:
@@ -154,10 +155,11 @@ def make_candidates(system: CatchSystem, path: np.ndarray, t_path0: float, t_now
     dt = system.physics.dt
     lead = cfg.min_lead_time if min_lead_time is None else min_lead_time
     t = t_path0 + dt * np.arange(len(path))
-    mask = in_workspace(path[:, :3], cfg.workspace_radius, cfg.min_ball_height)
-    mask &= t >= t_now + lead - 1e-9
-    mask &= np.arange(len(path)) < first_ground_contact(path, system.physics.ball_radius)
-    index = np.flatnonzero(mask)
+    # rows from the earliest intercept time up to the first ground contact, in the workspace
+    first = int(np.searchsorted(t, t_now + lead - 1e-9))
+    stop = first_ground_contact(path, system.physics.ball_radius)
+    mask = in_workspace(path[first:stop, :3], cfg.workspace_radius, cfg.min_ball_height)
+    index = first + np.flatnonzero(mask)
     p, v, a = path[index, :3], path[index, 3:6], path[index, 6:9]
     slowdown = choose_slowdown(system, p, v, a)
     keep = ~np.isnan(slowdown)
