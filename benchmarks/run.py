@@ -163,7 +163,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=("ideal", "panda", "both"), default="both",
                         help="robot profile(s) to measure (default both)")
-    parser.add_argument("--repeats", type=int, default=20, help="repeats per named scenario")
+    parser.add_argument("--repeats", type=int, default=40, help="repeats per named scenario")
     parser.add_argument("--random", type=int, default=200,
                         help="random throws to plan, per throw distribution")
     parser.add_argument("--quick", action="store_true", help="skip the numpy per-candidate loop")

@@ -163,17 +163,16 @@ def test_reference_family_equals_direct_references_at_every_match(panda_system):
         family = ReferenceFamily(sy, cands, 0.0, tip.p_world_tip, tip.n_world, v0_tip=v0, a0_tip=a0)
         pre = Prescreen(sy, sy.q_start)
         estimate = pre.family(family)
-        sample = np.arange(0, len(cands), 5)
         for match in (1.0, *MATCH_LEVELS):
             want = _direct_references(sy, cands, tip.p_world_tip, tip.n_world, match, v0, a0)
             got = family.at(match)
             for a, b in zip(want[0] + want[1], got[0] + got[1]):
                 np.testing.assert_allclose(b, a, rtol=0, atol=1e-10)
-            assert np.array_equal(estimate.ratio(match) <= pre.bound, pre.keep(want[0]))
-            np.testing.assert_allclose(estimate.ratio_of(match, sample),
-                                       estimate.ratio(match)[sample], rtol=1e-12)
-            # exact: the direct spline's estimate; the pruning's own: the same up to the bound
-            direct = np.max(pre.ratios(want[0]), axis=0)
-            np.testing.assert_allclose(estimate.ratio_of(match, exact=True), direct, rtol=1e-9)
-            within = direct <= pre.bound
-            np.testing.assert_allclose(estimate.ratio(match)[within], direct[within], rtol=1e-9)
+            direct = np.max(pre.ratios(want[0]), axis=0)  # the direct spline's estimate
+            np.testing.assert_allclose(estimate.ratio(match), direct, rtol=1e-9)
+            sample = np.arange(0, len(cands), 5)
+            np.testing.assert_allclose(estimate.subset(sample).ratio(match), direct[sample],
+                                       rtol=1e-9)
+            clear = np.abs(direct / pre.bound - 1.0) > 1e-9  # (not at the bound to rounding)
+            assert np.array_equal((estimate.ratio(match) <= pre.bound)[clear],
+                                  pre.keep(want[0])[clear])

@@ -193,7 +193,23 @@ def _septic(p0, v0, a0, j0, p1, v1, a1, j1, duration) -> np.ndarray:
 
 
 _ONE, _NIL = np.ones((1, 3)), np.zeros((1, 3))
-_END_WEIGHT = septic_coefficients(_NIL, _NIL, _NIL, _NIL, _ONE, _NIL, _NIL, _NIL, np.ones(1))[0, :, 0]
+END_POINT_WEIGHT = septic_coefficients(_NIL, _NIL, _NIL, _NIL, _ONE, _NIL, _NIL, _NIL, np.ones(1))[0, :, 0]
+
+
+def _unit_septics(slots: tuple[int, int, int]) -> np.ndarray:
+    """(3, 3, 8, 3): the septic's coefficients (T = 1) for a unit value along axis x
+    (second index) in boundary slot ``slots[d]`` (first index) of
+    :func:`septic_coefficients`' eight, all others zero."""
+    out = np.empty((3, 3, 8, 3))
+    for d, slot in enumerate(slots):
+        args = [np.zeros((3, 3)) for _ in range(8)]
+        args[slot] = np.eye(3)
+        out[d] = septic_coefficients(*args, np.ones(3))
+    return out
+
+
+START_BASIS = _unit_septics((0, 1, 2))  # start position, velocity, acceleration
+END_BASIS = _unit_septics((5, 6, 7))  # end velocity, acceleration, jerk
 
 
 class ReferenceFamily:
@@ -225,7 +241,12 @@ class ReferenceFamily:
         jerk = stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown)
         self._motion = _septic(z, z, z, z, z, cands.v_ball, cands.a_ball, jerk, T)
         # the end point enters every coefficient with a fixed weight (not scaled by T)
-        self._end_weight = _END_WEIGHT
+        self._end_weight = END_POINT_WEIGHT
+        zero = np.zeros(3)
+        self._start_state = (np.asarray(p0_tip, float), zero if v0_tip is None else v0_tip,
+                             zero if a0_tip is None else a0_tip)
+        self._motion_ends = (T[:, None] * cands.v_ball, T[:, None] ** 2 * cands.a_ball,
+                             T[:, None] ** 3 * jerk)
 
     def end(self, match: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """(B, 3) contact normal and tip intercept point [m] at ``match``."""
@@ -255,6 +276,19 @@ class ReferenceFamily:
         ``start + match * motion + weight[None, :, None] * p_tip[:, None, :]``:
         returns (start, motion, weight (8,))."""
         return self._start, self._motion, self._end_weight
+
+    def linear_parts(self) -> tuple[np.ndarray, np.ndarray]:
+        """The septic is linear in its boundary values (velocities scaled by T, and so
+        on), so the coefficients of :meth:`coefficient_parts` are, exactly:
+
+        * start (B, 8, 3) = sum over d, x of X[d, x] T^d START_BASIS[d, x], with X
+          (3, 3) the start position, velocity and acceleration (the same for every
+          candidate);
+        * motion (B, 8, 3) = sum over d, x of U[:, d, x] END_BASIS[d, x], with U
+          (B, 3, 3) each candidate's end velocity T, acceleration T^2 and jerk T^3.
+
+        Returns (X, U)."""
+        return np.stack(self._start_state), np.stack(self._motion_ends, axis=1)
 
     def at(self, match: float = 1.0) -> tuple[InterceptSpline, BallStopReference]:
         """Stage-1 spline and stage-2 ball reference at ``match`` (see :func:`references`)."""

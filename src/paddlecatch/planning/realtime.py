@@ -353,10 +353,11 @@ def _partial_match(problem: _Problem, strides, keep, counts):
         return plan, search
 
     sample = np.arange(0, n, PREDICT_EVERY)
+    sampled = problem.estimate.subset(sample)
     guess = len(MATCH_LEVELS) - 1
     for i, match in enumerate(MATCH_LEVELS):  # best first
-        capped = sample[(1.0 - match) * speed[sample] <= cap]
-        if len(capped) and np.min(problem.estimate.ratio_of(match, capped)) <= margin:
+        capped = (1.0 - match) * speed[sample] <= cap
+        if capped.any() and np.min(sampled.ratio(match)[capped]) <= margin:
             guess = i
             break
     plan, search = search_level(guess)
@@ -442,7 +443,7 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
     if search is not None:
         free = _without_limits(system)  # the same controller
         cands = search.cands
-        estimate = search.problem.estimate.ratio_of(1.0, exact=True)
+        estimate = search.problem.ratio(1.0)
         stretches = np.array_split(np.arange(len(estimate)), min(BINDING_PICKS, len(estimate)))
         picks = np.array([part[np.argmin(estimate[part])] for part in stretches])
         picks = picks[np.argsort(estimate[picks], kind="stable")]

@@ -22,7 +22,12 @@ from numba import njit
 
 from paddlecatch.control.references import InterceptSpline
 from paddlecatch.identity_cache import by_identity
-from paddlecatch.planning.candidates import ReferenceFamily
+from paddlecatch.planning.candidates import (
+    END_BASIS,
+    END_POINT_WEIGHT,
+    START_BASIS,
+    ReferenceFamily,
+)
 from paddlecatch.planning.system import CatchSystem
 
 SCREEN_DT = 0.005  # s: the screen's control step (5 ticks in one)
@@ -109,28 +114,18 @@ def prescreen(system: CatchSystem, q0: np.ndarray, spline: InterceptSpline) -> n
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
-def _peak(base, slope, end, b, match, p0, p1, p2, first, stop):
-    """max over the columns first..stop-1 of |base[b] + match slope[b] + p . end|: one
-    kind's peak (a plain loop over a contiguous row, which the compiler vectorises)."""
-    m = 0.0
-    for c in range(first, stop):
-        v = base[b, c] + match * slope[b, c] + p0 * end[0, c] + p1 * end[1, c] + p2 * end[2, c]
-        m = max(m, abs(v))
-    return m
-
-
-@njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
-def _worst_ratio(base, slope, end, T, p_ball, n_c, n_start, standoff, match, rows, cutoff, out):
-    """out[i] = max over the samples and joints of |base + match slope + p_tip end|, the
-    first half of the columns (speeds) / T and the second (accelerations) / T^2, of
-    candidate b = rows[i], with p_tip its tip intercept point at ``match``:
-    :meth:`ReferenceFamily.end` (the blended normal; at full match the contact
-    normal itself) computed in place. Where the accelerations (the kind that binds
-    more often) already exceed ``cutoff``, out[i] is their ratio alone: exact up to
-    ``cutoff``, above it beyond."""
-    half = base.shape[1] // 2
-    for i in range(len(rows)):
-        b = rows[i]
+def _worst_ratio(start, slope_t, end, T, p_ball, n_c, n_start, standoff, match, out):
+    """out[b] = max over the samples and joints of |start(T) + match slope + p_tip end| of
+    candidate b, the first half of the columns (speeds) / T and the second
+    (accelerations) / T^2, with start(T) = start[0] + T start[1] + T^2 start[2] and
+    p_tip the tip intercept point at ``match``: :meth:`ReferenceFamily.end` (the
+    blended normal; at full match the contact normal itself) computed in place.
+    Column by column over all candidates (``slope_t`` is (columns, B)), a loop the
+    compiler vectorises."""
+    B = len(T)
+    px, py, pz = np.empty(B), np.empty(B), np.empty(B)
+    speed, accel = np.zeros(B), np.zeros(B)
+    for b in range(B):
         if match >= 1.0:
             m0, m1, m2 = n_c[b, 0], n_c[b, 1], n_c[b, 2]
         else:
@@ -140,14 +135,21 @@ def _worst_ratio(base, slope, end, T, p_ball, n_c, n_start, standoff, match, row
             norm = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
             inv = 1.0 / norm if norm > 0.0 else 0.0
             m0, m1, m2 = m0 * inv, m1 * inv, m2 * inv
-        p0 = p_ball[b, 0] - standoff * m0
-        p1 = p_ball[b, 1] - standoff * m1
-        p2 = p_ball[b, 2] - standoff * m2
-        accel = _peak(base, slope, end, b, match, p0, p1, p2, half, 2 * half) / (T[b] * T[b])
-        if accel > cutoff:
-            out[i] = accel
-        else:
-            out[i] = max(accel, _peak(base, slope, end, b, match, p0, p1, p2, 0, half) / T[b])
+        px[b] = p_ball[b, 0] - standoff * m0
+        py[b] = p_ball[b, 1] - standoff * m1
+        pz[b] = p_ball[b, 2] - standoff * m2
+    half = slope_t.shape[0] // 2
+    for c in range(2 * half):
+        s0, s1, s2 = start[0, c], start[1, c], start[2, c]
+        e0, e1, e2 = end[0, c], end[1, c], end[2, c]
+        peak = speed if c < half else accel
+        for b in range(B):
+            Tb = T[b]
+            v = (s0 + Tb * (s1 + Tb * s2) + match * slope_t[c, b]
+                 + px[b] * e0 + py[b] * e1 + pz[b] * e2)
+            peak[b] = max(peak[b], abs(v))
+    for b in range(B):
+        out[b] = max(speed[b] / T[b], accel[b] / (T[b] * T[b]))
 
 
 class FamilyEstimate:
@@ -158,37 +160,35 @@ class FamilyEstimate:
 
     def __init__(self, prescreen: Prescreen, family: ReferenceFamily):
         self.bound = prescreen.bound
-        start, motion, weight = family.coefficient_parts()
-        B, K, _ = start.shape
+        # the spline's coefficients are linear in its boundary values
+        # (ReferenceFamily.linear_parts): the prescreen maps their unit parts once
+        X, U = family.linear_parts()
+        start = np.einsum("dx,dxc->dc", X, prescreen.start_maps)  # start(T): sum_d T^d start[d]
+        slope_t = prescreen.end_maps.T @ U.reshape(len(U), -1).T  # (columns, B)
         T = family.cands.t_c - family.t_start
-        w_flat = np.zeros((3, 3 * K))  # p_tip (B, 3) -> its part of the flat coefficients
-        for x in range(3):
-            w_flat[x, x::3] = weight
-        # both parts and both kinds in one product: (2B, 3K) @ (3K, 2 x S x 7)
-        parts = np.concatenate([start.reshape(B, -1), motion.reshape(B, -1)]) @ prescreen.maps
-        self._args = (parts[:B], parts[B:], w_flat @ prescreen.maps, np.ascontiguousarray(T))
+        self._args = (start, slope_t, prescreen.point_maps, np.ascontiguousarray(T))
         cands = family.cands
         self._ends = (cands.p_ball, cands.n_c, np.ascontiguousarray(family.n_start), family.standoff)
-        self._all = np.arange(B)
         self._memo: dict[float, np.ndarray] = {}
 
-    def ratio(self, match: float) -> np.ndarray:
-        """(B,) the estimated worst ratio of every candidate at ``match`` (memoised):
-        exact up to ``bound``, somewhere above it beyond (what the pruning needs)."""
-        if match not in self._memo:
-            self._memo[match] = self.ratio_of(match, self._all)
-        return self._memo[match]
-
-    def ratio_of(self, match: float, rows: np.ndarray | None = None,
-                 exact: bool = False) -> np.ndarray:
-        """(len(rows),) the same for the candidates ``rows`` only (default all);
-        ``exact``: exact beyond ``bound`` too."""
-        rows = self._all if rows is None else rows
-        out = np.empty(len(rows))
-        _worst_ratio(*self._args, *self._ends, float(match),
-                     np.ascontiguousarray(rows, dtype=np.int64),
-                     np.inf if exact else self.bound, out)
+    def subset(self, rows: np.ndarray) -> FamilyEstimate:
+        """The estimate of the candidates ``rows`` only (its ``ratio`` has one entry per row)."""
+        out = object.__new__(FamilyEstimate)
+        start, slope_t, point, T = self._args
+        p_ball, n_c, n_start, standoff = self._ends
+        out.bound = self.bound
+        out._args = (start, np.ascontiguousarray(slope_t[:, rows]), point, T[rows])
+        out._ends = (p_ball[rows], n_c[rows], n_start[rows], standoff)
+        out._memo = {}
         return out
+
+    def ratio(self, match: float) -> np.ndarray:
+        """(B,) the estimated worst ratio of every candidate at ``match`` (memoised)."""
+        if match not in self._memo:
+            out = np.empty(len(self._args[3]))
+            _worst_ratio(*self._args, *self._ends, float(match), out)
+            self._memo[match] = out
+        return self._memo[match]
 
 
 class Prescreen:
@@ -217,6 +217,14 @@ class Prescreen:
         self.maps = np.concatenate([np.einsum("sk,xj->kxsj", D1, P.T / lim.dq_max).reshape(3 * K, -1),
                                     np.einsum("sk,xj->kxsj", D2, P.T / lim.ddq_max).reshape(3 * K, -1)],
                                    axis=1)
+
+        # the same for the unit parts of ReferenceFamily.linear_parts, and the end point's
+        self.start_maps = START_BASIS.reshape(3, 3, -1) @ self.maps
+        self.end_maps = END_BASIS.reshape(9, -1) @ self.maps
+        point = np.zeros((3, 3 * K))  # p_tip (3,) -> its part of the flat coefficients
+        for x in range(3):
+            point[x, x::3] = END_POINT_WEIGHT
+        self.point_maps = point @ self.maps
 
     def ratios(self, spline: InterceptSpline) -> np.ndarray:
         """(2, B) estimated peak joint speed and acceleration of each candidate's
