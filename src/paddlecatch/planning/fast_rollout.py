@@ -25,6 +25,7 @@ from numba import njit, prange
 
 from paddlecatch.control import kernels as K
 from paddlecatch.control.references import BallStopReference, InterceptSpline
+from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.system import CatchSystem
 
@@ -142,6 +143,19 @@ def _abort_limits(system: CatchSystem) -> np.ndarray:
     return margin * np.stack([lim.dq_max, lim.ddq_max, lim.dddq_max])
 
 
+@by_identity
+def _constants(system: CatchSystem) -> tuple:
+    """The kernel's arguments that depend on the system alone (computed once per system)."""
+    ctrl, gains, kin = system.controller, system.controller.gains, system.kinematics
+    return ((kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip),
+            np.ascontiguousarray(system.q_start, dtype=float), system.length_scale,
+            (gains.k_position, gains.k_normal, gains.k_null, gains.damping),
+            system.physics.dt, system.physics.g_world, system.standoff,
+            (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp, ctrl.max_normal_rate),
+            system.planner.hold_time, system.robot.paddle.radius, _abort_limits(system),
+            np.asarray(gains.joint_scale, dtype=float))
+
+
 def fast_rollout(
     system: CatchSystem,
     q0: np.ndarray,
@@ -166,22 +180,16 @@ def fast_rollout(
     ``rows``: unroll only these candidates (indices into ``face``, ``spline`` and
     ``ball_ref``); the result then has one row per index.
     """
-    ctrl, gains = system.controller, system.controller.gains
-    kin = system.kinematics
+    kin, q_rest, length_scale, gains, dt, g_world, standoff, ball_gains, hold, radius, abort, \
+        d_joint = _constants(system)
     q0 = np.ascontiguousarray(q0, dtype=float)
     dq0 = np.zeros(7) if dq0 is None else np.ascontiguousarray(dq0, dtype=float)
     ddq0 = np.zeros(7) if ddq0 is None else np.ascontiguousarray(ddq0, dtype=float)
     at_rest = not (dq0.any() or ddq0.any())
-    skip_wait = bool(at_rest and np.array_equal(q0, system.q_start))
+    skip_wait = bool(at_rest and np.array_equal(q0, q_rest))
     out = _rollouts(
-        (kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip),
-        q0, np.ascontiguousarray(system.q_start, dtype=float), system.length_scale,
-        (gains.k_position, gains.k_normal, gains.k_null, gains.damping),
-        system.physics.dt, float(t0), system.physics.g_world, system.standoff,
-        (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp, ctrl.max_normal_rate),
-        system.planner.hold_time, system.robot.paddle.radius, stage1_only, skip_wait,
-        follow_through, _abort_limits(system),
-        np.asarray(gains.joint_scale, dtype=float), dq0, ddq0,
+        kin, q0, q_rest, length_scale, gains, dt, float(t0), g_world, standoff, ball_gains, hold,
+        radius, stage1_only, skip_wait, follow_through, abort, d_joint, dq0, ddq0,
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),
