@@ -8,7 +8,8 @@ Everything is measured in the same run on this machine:
    (``plan_realtime``) against the exhaustive search (every 1 ms candidate
    unrolled whole, compiled) - median and p95, their ratio, and whether they
    choose the same intercept (same candidate time within 2 ms, or a condition
-   number within 2 %);
+   number within 2 %); a random throw counts at the faster of two passes
+   (:func:`planning_rows`);
 2. the numpy reference: the batched exhaustive planner against the
    per-candidate Python loop (skipped with ``--quick``: it takes minutes);
 3. one controller tick (stage 1 or 2) and a whole episode (plan + 1.5 s
@@ -70,7 +71,11 @@ def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
     named scenarios are measured round after round, each round over all of them,
     and every row sees the same mix of fast and slow moments. Each planner runs in
     its own rounds (and its own loop over the random throws): the exhaustive
-    search between two real-time plans would leave the caches cold."""
+    search between two real-time plans would leave the caches cold. Each random
+    throw is planned in two passes over all of them and counted at its faster
+    time, so that a stall of the virtual machine (a plan taking 10-40 ms once in a
+    few hundred, at any throw) is not taken for a slow throw; the named rows keep
+    every repeat."""
     rows = []
     named = [(name, with_start_pose(base, sc), sc.initial_state())
              for name, sc in NAMED_SCENARIOS.items()]
@@ -88,10 +93,13 @@ def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
     for throws in ("human", "gentle"):
         scs = [get_scenario("random", seed, throws) for seed in range(n_random)]
         systems = [with_start_pose(base, sc) for sc in scs]
-        fast = [timed(plan_realtime, sy, sc.initial_state()) for sy, sc in zip(systems, scs)]
-        full = [timed(plan_intercept, sy, sc.initial_state(), rollout_fn=fast_rollout)
-                for sy, sc in zip(systems, scs)]
-        fast_ms, full_ms = [f[0] for f in fast], [f[0] for f in full]
+        fast = [[timed(plan_realtime, sy, sc.initial_state()) for sy, sc in zip(systems, scs)]
+                for _ in range(2)]
+        full = [[timed(plan_intercept, sy, sc.initial_state(), rollout_fn=fast_rollout)
+                 for sy, sc in zip(systems, scs)] for _ in range(2)]
+        fast_ms = np.minimum(*([f[0] for f in one] for one in fast))
+        full_ms = np.minimum(*([f[0] for f in one] for one in full))
+        fast, full = fast[0], full[0]
         agree = [agrees(e[1], f[1]) for e, f in zip(full, fast)]
         if n_random:
             rows.append(_row(f"{throws} x{n_random}", fast_ms, full_ms, agree))
