@@ -30,10 +30,13 @@ from paddlecatch.planning.system import CatchSystem
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _world_step(q, dq, face, p_tip_prev, p_ball, v_ball, w_ball, q_new, p_tip, R_face, J, v_tip,
-                w_tip, Rp, pp, R7, p7, work, d_radius, d_thickness, d_e, d_mu, dt, g, k_drag, r,
-                e_ground, mu_ground, rest_speed, stickiness, k_inertia):
+                w_tip, ball_out, Rp, pp, R7, p7, work, d_radius, d_thickness, d_e, d_mu, dt, g,
+                k_drag, r, e_ground, mu_ground, rest_speed, stickiness, k_inertia):
     """Fills q_new, the paddle's pose (p_tip, R_face, J) at q_new and its velocity
-    (v_tip, w_tip); returns the ball step's results (as ``step_ball_kernel``)."""
+    (v_tip, w_tip), and ``ball_out`` (5, 3) with the ball step's new p, v, w and its
+    contact's u_paddle, n_paddle; returns its paddle event, ground event and raw
+    gap (the arrays are written, not returned: returning a new array from
+    compiled code costs more than this whole step)."""
     for j in range(7):
         q_new[j] = q[j] + dt * dq[j]
     K.fk_into(q_new, Rp, pp, R7, p7, face, work, p_tip, R_face, J)
@@ -43,9 +46,13 @@ def _world_step(q, dq, face, p_tip_prev, p_ball, v_ball, w_ball, q_new, p_tip, R
         for j in range(7):
             w += J[3 + r3, j] * dq[j]
         w_tip[r3] = w
-    return step_ball_kernel(p_ball, v_ball, w_ball, True, p_tip, R_face, v_tip, w_tip, d_radius,
-                            d_thickness, d_e, d_mu, dt, g, k_drag, r, e_ground, mu_ground,
-                            rest_speed, stickiness, k_inertia)
+    p, v, w, paddle_event, ground_event, gap, u, n = step_ball_kernel(
+        p_ball, v_ball, w_ball, True, p_tip, R_face, v_tip, w_tip, d_radius, d_thickness, d_e,
+        d_mu, dt, g, k_drag, r, e_ground, mu_ground, rest_speed, stickiness, k_inertia)
+    for r3 in range(3):
+        ball_out[0, r3], ball_out[1, r3], ball_out[2, r3] = p[r3], v[r3], w[r3]
+        ball_out[3, r3], ball_out[4, r3] = u[r3], n[r3]
+    return paddle_event, ground_event, gap
 
 
 @by_identity
@@ -76,10 +83,10 @@ def world_step(system: CatchSystem, q: np.ndarray, dq: np.ndarray, face: float,
     and the ball ``ball`` by one ``system.physics.dt`` against the paddle (face
     +1 / -1)."""
     q_new, p, R, J = np.empty(7), np.empty(3), np.empty((3, 3)), np.empty((6, 7))
-    v_tip, w_tip = np.empty(3), np.empty(3)
-    p_b, v_b, w_b, pe, ge, gap, u, n = _world_step(
-        q, dq, face, arm.p_world_tip[0], ball.p_world, ball.v_world, ball.w_world,
-        q_new, p, R, J, v_tip, w_tip, *_constants(system))
+    v_tip, w_tip, out = np.empty(3), np.empty(3), np.empty((5, 3))
+    pe, ge, gap = _world_step(q, dq, face, arm.p_world_tip[0], ball.p_world, ball.v_world,
+                              ball.w_world, q_new, p, R, J, v_tip, w_tip, out, *_constants(system))
+    p_b, v_b, w_b, u, n = out  # views of one buffer, never written again
     step = StepResult(BallState(p_b, v_b, w_b), EVENTS[pe], EVENTS[ge], max(gap, 0.0), gap, u, n)
     return WorldStep(q_new, ArmKinematics(p[None], R[None], J[None]), v_tip, w_tip, step)
 

@@ -92,6 +92,22 @@ def _impact(v, w, n, v_s, e, mu, absorb, r, k_inertia):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _rotate(R, x):
+    """R @ x for a 3x3 R, written out (numba's @ on tiny arrays calls BLAS)."""
+    return np.array([R[0, 0] * x[0] + R[0, 1] * x[1] + R[0, 2] * x[2],
+                     R[1, 0] * x[0] + R[1, 1] * x[1] + R[1, 2] * x[2],
+                     R[2, 0] * x[0] + R[2, 1] * x[1] + R[2, 2] * x[2]])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _rotate_t(R, x):
+    """R.T @ x for a 3x3 R, written out."""
+    return np.array([R[0, 0] * x[0] + R[1, 0] * x[1] + R[2, 0] * x[2],
+                     R[0, 1] * x[0] + R[1, 1] * x[1] + R[2, 1] * x[2],
+                     R[0, 2] * x[0] + R[1, 2] * x[1] + R[2, 2] * x[2]])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thickness, d_e, d_mu,
                      dt, g, k_drag, r, e_ground, mu_ground, rest_speed, stickiness, k_inertia):
     """One step of :func:`paddlecatch.ball.physics.step_ball` (same order, same result).
@@ -111,7 +127,7 @@ def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thicknes
     n_out = np.zeros(3)
     if has_disc:
         rel = p - d_p
-        local = d_R.T @ rel
+        local = _rotate_t(d_R, rel)
         half = 0.5 * d_thickness
         rho = np.hypot(local[0], local[1])
         if rho <= d_radius and abs(local[2]) <= half:
@@ -125,8 +141,8 @@ def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thicknes
             off = local - closest
             distance = np.sqrt(off[0] ** 2 + off[1] ** 2 + off[2] ** 2)
             n_local = off / distance
-        c = d_p + d_R @ closest
-        n = d_R @ n_local
+        c = d_p + _rotate(d_R, closest)
+        n = _rotate(d_R, n_local)
         gap_raw = distance - r
         if gap_raw <= 0.0:
             arm = c - d_p
