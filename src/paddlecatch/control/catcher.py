@@ -108,7 +108,7 @@ class Catcher:
     _on_face_ticks: int = 0
     _touched: bool = False
     _settled_ticks: int = 0
-    _ddq_last: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    _dq_before: np.ndarray = field(default_factory=lambda: np.zeros(7))
 
     @property
     def face(self) -> int:
@@ -146,8 +146,8 @@ class Catcher:
         else:
             dq_des = self._track(t, q, arm, p_ball, v_ball)
         dq = dq_des if self.limiter is None else self.limiter(dq_des, q)
-        self._ddq_last = (dq - self._dq_last) / self.physics.dt
-        self._dq_last = np.array(dq, dtype=float)
+        # the commands are fresh arrays, never changed after they are returned: kept as they are
+        self._dq_before, self._dq_last = self._dq_last, dq
         if self.replan_enabled:
             self._watch_separation(t, arm, p_ball, v_ball)
         resting = self.limiter is None or self.limiter.at_rest
@@ -166,7 +166,7 @@ class Catcher:
     def arm_state(self) -> tuple[np.ndarray, np.ndarray]:
         """The last command (joint velocity [rad/s]) and its rate [rad/s^2]: the state
         a replan starts from."""
-        return self._dq_last.copy(), self._ddq_last.copy()
+        return self._dq_last.copy(), (self._dq_last - self._dq_before) / self.physics.dt
 
     def _watch_separation(self, t: float, arm: ArmKinematics, p_ball: np.ndarray,
                           v_ball: np.ndarray | None = None) -> None:
@@ -263,7 +263,7 @@ class Catcher:
         ref, out, _ = self._ref_buffers
         K.settle_into(p_ball, v_ball, self._settle_z, self.standoff, -self.physics.g_world[2],
                       self.SETTLE_TILT, *out)
-        return self._track_reference(q, arm, ref, gain=self.SETTLE_GAIN) * self._stop_scale(t)
+        return self._scaled(self._track_reference(q, arm, ref, gain=self.SETTLE_GAIN), t)
 
     def _follows_through(self, t, arm, p_ball, v_ball) -> bool:
         """A partial match after contact: the paddle follows through along the
@@ -308,7 +308,7 @@ class Catcher:
 
     def _track(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
         ref = self._reference(t, arm, p_ball, v_ball)
-        return self._track_reference(q, arm, ref) * self._stop_scale(t)
+        return self._scaled(self._track_reference(q, arm, ref), t)
 
     # -- phases ---------------------------------------------------------------------------
 
@@ -332,6 +332,11 @@ class Catcher:
             self.phase = Phase.LEVEL_AND_HOLD
             if self.controller.after == "drop":
                 self.stop_started_t = t
+
+    def _scaled(self, dq: np.ndarray, t: float) -> np.ndarray:
+        """``dq`` scaled down by the stop ramp (itself until a stop starts)."""
+        scale = self._stop_scale(t)
+        return dq if scale == 1.0 else dq * scale
 
     def _stop_scale(self, t: float) -> float:
         if self.stop_started_t is None:
