@@ -33,7 +33,8 @@ from paddlecatch.planning.system import CatchSystem
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
-    hold_time, disc_radius, stage1_only, skip_wait, follow, abort_lim, d_joint, dq_init, ddq_init,
+    hold_time, disc_radius, stage1_only, skip_wait, follow, follow_for, abort_lim, d_joint, dq_init,
+    ddq_init,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c, rows,
 ):
     Rp, pp, R7, p7 = kin
@@ -68,7 +69,8 @@ def _rollouts(
         v_cmd_prev = np.zeros(3)
         n_cmd_prev = np.zeros(3)
         k_contact = int(np.rint((t_c[i] - t_start) / dt))
-        tail = slowdown[i] if follow else slowdown[i] + hold_time  # a follow-through ends at rest
+        # a follow-through ends at rest (or is unrolled for follow_for at most)
+        tail = min(slowdown[i], follow_for) if follow else slowdown[i] + hold_time
         k_end = k_contact if stage1_only else k_contact + int(np.rint(tail / dt))
         k_begin = max(0, int(np.floor((t0[i] - t_start) / dt)) - 1) if skip_wait else 0
         K.spline_at_into(t_c[i], t0[i], t_c[i], coeffs[i], n0[i], axis[i], angle[i],
@@ -168,6 +170,7 @@ def fast_rollout(
     ddq0: np.ndarray | None = None,
     follow_through: bool = False,
     rows: np.ndarray | None = None,
+    follow_for: float = np.inf,
 ) -> RolloutResult:
     """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result).
 
@@ -178,7 +181,8 @@ def fast_rollout(
     stopping path with the contact normal held, instead of stage 2 - what the
     catcher does after a partial match (:func:`paddlecatch.control.kernels.follow_through_into`).
     ``rows``: unroll only these candidates (indices into ``face``, ``spline`` and
-    ``ball_ref``); the result then has one row per index.
+    ``ball_ref``); the result then has one row per index. ``follow_for``: unroll
+    the follow-through for at most this long [s] (a screen's shortcut).
     """
     kin, q_rest, length_scale, gains, dt, g_world, standoff, ball_gains, hold, radius, abort, \
         d_joint = _constants(system)
@@ -189,7 +193,8 @@ def fast_rollout(
     skip_wait = bool(at_rest and np.array_equal(q0, q_rest))
     out = _rollouts(
         kin, q0, q_rest, length_scale, gains, dt, float(t0), g_world, standoff, ball_gains, hold,
-        radius, stage1_only, skip_wait, follow_through, abort, d_joint, dq0, ddq0,
+        radius, stage1_only, skip_wait, follow_through, float(follow_for), abort, d_joint, dq0,
+        ddq0,
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),

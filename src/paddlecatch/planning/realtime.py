@@ -61,6 +61,7 @@ from paddlecatch.planning.intercept import PlanResult, _reason, accept, limit_ra
 from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.screen import (
     PARTIAL_SCREEN_DT,
+    PARTIAL_SCREEN_FOLLOW,
     PARTIAL_SCREEN_LIMIT_SLACK,
     prescreen_at,
     screen_system,
@@ -132,10 +133,13 @@ class _Search:
         return self._references[1]
 
     def rollout(self, rows, stage1_only, system=None):
+        """``system``: the screen's (default: the exact 1 ms rollout)."""
+        screen = system is not None
         system = self.system if system is None else system
         result = fast_rollout(system, self.q0, self.t0, self.cands.face, self.spline,
                               self.ball_ref, stage1_only=stage1_only, dq0=self.dq0,
-                              ddq0=self.ddq0, follow_through=self.follow_through, rows=rows)
+                              ddq0=self.ddq0, follow_through=self.follow_through, rows=rows,
+                              follow_for=PARTIAL_SCREEN_FOLLOW if screen else np.inf)
         ok = np.ones(len(rows), dtype=bool)
         checks = accept(system, result, stage1_only=stage1_only)
         if self.follow_through:
@@ -150,7 +154,7 @@ class _Search:
         rows = rows[np.isnan(self.kappa[rows])]
         if not len(rows):
             return
-        # a partial match screens its follow-through too (its limits bind as often)
+        # a partial match screens the start of its follow-through too (its limits bind as often)
         result, ok = self.rollout(rows, stage1_only=not self.follow_through, system=self.screen)
         kappa = np.full(len(rows), np.inf)
         if ok.any() and self.follow_through:

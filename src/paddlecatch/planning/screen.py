@@ -36,6 +36,10 @@ SCREEN_LIMIT_SLACK = 1.03  # the screen aborts past this times the margin (its p
 # The partial match's screen aborts at the margin itself: over 200 random gentle lobs, none of
 # the 200 candidates it put within its slack past the margin passed the 1 ms rollout.
 PARTIAL_SCREEN_LIMIT_SLACK = 1.0
+# ... and unrolls the first 0.2 s of the follow-through: over 120 random gentle lobs (16,719
+# screened candidates at the levels 0.5, 0.4, 0.3) no pass or fail changes against the whole
+# follow-through (10 do at 0.1 s); the 1 ms rollout that verifies the choice unrolls all of it.
+PARTIAL_SCREEN_FOLLOW = 0.2  # s
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
