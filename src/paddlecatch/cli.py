@@ -155,10 +155,13 @@ def cmd_run(args) -> int:
     default_name = scenario.name if scenario.seed is None else f"random-{scenario.seed}"
     out = args.out or Path("runs") / default_name
     # load the compiled kernels and build the arm's caches first (as a controller
-    # would before the throw), so planning_ms is the plan's own time
+    # would before the throw), so planning_ms is the plan's own time: other throws,
+    # a fast one and slow ones (many candidates)
     posed = with_start_pose(system, scenario)
-    for warm in ("side", "short-drop"):
-        plan_realtime(posed, get_scenario(warm).initial_state())
+    warm_up = [get_scenario(name) for name in ("side", "short-drop")]
+    warm_up += [get_scenario("random", seed, "gentle") for seed in (0, 1)]
+    for warm in warm_up:
+        plan_realtime(posed, warm.initial_state())
     episode = run_episode(posed, scenario)
     summary = summarize(episode)
     out.parent.mkdir(parents=True, exist_ok=True)
