@@ -158,32 +158,32 @@ def _worst_ratio(start, slope_t, end, T, p_ball, n_c, n_start, standoff, match, 
 
 class FamilyEstimate:
     """The prescreen's estimate for every reference of a :class:`ReferenceFamily`:
-    :meth:`Prescreen.ratios` of its spline at any match, with the products done
-    once (the coefficients are linear in the match and the end point). A
+    :meth:`Prescreen.ratios` of its spline at any match. The coefficients are
+    linear in the match, the end point and the boundary values
+    (:meth:`ReferenceFamily.linear_parts`), so the products with the prescreen's
+    maps are done once per plan (and once per start pose for the unit parts). A
     candidate is kept where ``ratio <= bound``."""
 
     def __init__(self, prescreen: Prescreen, family: ReferenceFamily):
-        self.bound = prescreen.bound
-        # the spline's coefficients are linear in its boundary values
-        # (ReferenceFamily.linear_parts): the prescreen maps their unit parts once
         X, U = family.linear_parts()
         start = np.einsum("dx,dxc->dc", X, prescreen.start_maps)  # start(T): sum_d T^d start[d]
         slope_t = prescreen.end_maps.T @ U.reshape(len(U), -1).T  # (columns, B)
-        T = family.cands.t_c - family.t_start
-        self._args = (start, slope_t, prescreen.point_maps, np.ascontiguousarray(T))
+        T = np.ascontiguousarray(family.cands.t_c - family.t_start)
         cands = family.cands
-        self._ends = (cands.p_ball, cands.n_c, np.ascontiguousarray(family.n_start), family.standoff)
+        self._set(prescreen.bound, (start, slope_t, prescreen.point_maps, T),
+                  (cands.p_ball, cands.n_c, np.ascontiguousarray(family.n_start), family.standoff))
+
+    def _set(self, bound: float, args: tuple, ends: tuple) -> None:
+        self.bound, self._args, self._ends = bound, args, ends
         self._memo: dict[float, np.ndarray] = {}
 
     def subset(self, rows: np.ndarray) -> FamilyEstimate:
         """The estimate of the candidates ``rows`` only (its ``ratio`` has one entry per row)."""
-        out = object.__new__(FamilyEstimate)
         start, slope_t, point, T = self._args
         p_ball, n_c, n_start, standoff = self._ends
-        out.bound = self.bound
-        out._args = (start, np.ascontiguousarray(slope_t[:, rows]), point, T[rows])
-        out._ends = (p_ball[rows], n_c[rows], n_start[rows], standoff)
-        out._memo = {}
+        out = FamilyEstimate.__new__(FamilyEstimate)
+        out._set(self.bound, (start, np.ascontiguousarray(slope_t[:, rows]), point, T[rows]),
+                 (p_ball[rows], n_c[rows], n_start[rows], standoff))
         return out
 
     def ratio(self, match: float) -> np.ndarray:
