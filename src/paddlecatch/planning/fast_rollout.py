@@ -55,6 +55,13 @@ def _rollouts(
     max_jrk = np.zeros((B, 7))
     for b in prange(B):
         i = rows[b]  # the candidate this row unrolls
+        # the row's own copies of everything its ticks read: every use of a shared array
+        # (or of a view into one) counts references on it, and the threads would take
+        # turns at that count's cache line every tick
+        Rp_, pp_, R7_, p7_ = Rp.copy(), pp.copy(), R7.copy(), p7.copy()
+        q_rest_, d_joint_, g_, lim_ = q_rest.copy(), d_joint.copy(), g_world.copy(), abort_lim.copy()
+        coeffs_i, n0_i, axis_i = coeffs[i].copy(), n0[i].copy(), axis[i].copy()
+        p_c_i, v_c_i, a_c_i, n_c_i = p_c[i].copy(), v_c[i].copy(), a_c[i].copy(), n_c[i].copy()
         work = K.new_work()
         q = q0.copy()
         q_c[b] = q0
@@ -63,11 +70,17 @@ def _rollouts(
         p_d, v_d, n_d, w_d = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
         p_ref, v_ref, a_ref = np.empty(3), np.empty(3), np.empty(3)
         v_spline_c = np.empty(3)
+        # this row's records, kept here and written out once at its end: rows are
+        # neighbours in the shared outputs, and threads writing the same cache line
+        # every tick would take turns at it
+        row_pos, row_nrm, row_low, row_nse = 0.0, 0.0, np.inf, 0.0
+        row_dq, row_acc, row_jrk = np.zeros(7), np.zeros(7), np.zeros(7)
         dq_prev, acc_prev = dq_init.copy(), ddq_init.copy()
         n_prev = n_c[i].copy()
         p_prev = np.zeros(3)
         v_cmd_prev = np.zeros(3)
         n_cmd_prev = np.zeros(3)
+        t0_i, t_c_i, angle_i, face_i, slowdown_i = t0[i], t_c[i], angle[i], face[i], slowdown[i]
         k_contact = int(np.rint((t_c[i] - t_start) / dt))
         # a follow-through ends at rest (or is unrolled for follow_for at most)
         tail = min(slowdown[i], follow_for) if follow else slowdown[i] + hold_time
@@ -77,39 +90,39 @@ def _rollouts(
                          p_d, v_spline_c, n_d, w_d)
         for k in range(k_begin, k_end + 1):
             t = t_start + k * dt
-            K.fk_into(q, Rp, pp, R7, p7, face[i], work, p_tip, R_face, J)
+            K.fk_into(q, Rp_, pp_, R7_, p7_, face_i, work, p_tip, R_face, J)
             if k < k_contact:
-                K.spline_into(t, dt, t0[i], t_c[i], coeffs[i], n0[i], axis[i], angle[i],
+                K.spline_into(t, dt, t0_i, t_c_i, coeffs_i, n0_i, axis_i, angle_i,
                               p_d, v_d, n_d, w_d)
             elif follow:  # partial match: the tip follows through along the stopping path
-                K.follow_through_into(t, dt, t_c[i], slowdown[i], p_c[i], v_c[i], a_c[i], n_c[i],
+                K.follow_through_into(t, dt, t_c_i, slowdown_i, p_c_i, v_c_i, a_c_i, n_c_i,
                                       standoff, p_d, v_d, n_d, w_d)
             else:
-                K.stop_into(t, t_c[i], slowdown[i], p_c[i], v_c[i], a_c[i], p_ref, v_ref, a_ref)
-                K.decelerate_into(p_ref, v_ref, p_ref, v_ref, a_ref, n_c[i], n_prev, g_world,
+                K.stop_into(t, t_c_i, slowdown_i, p_c_i, v_c_i, a_c_i, p_ref, v_ref, a_ref)
+                K.decelerate_into(p_ref, v_ref, p_ref, v_ref, a_ref, n_c_i, n_prev, g_,
                                   standoff, dt, k_bp, k_bd, f_min,
-                                  K.feedback_weight(t - t_c[i], ramp), max_rate, p_d, v_d, n_d, w_d)
+                                  K.feedback_weight(t - t_c_i, ramp), max_rate, p_d, v_d, n_d, w_d)
                 n_prev[:] = n_d
-            K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
-                         k_p, k_n, k_0, mu, d_joint, work, J5, dq, e_p, e_n)
+            K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest_, length_scale,
+                         k_p, k_n, k_0, mu, d_joint_, work, J5, dq, e_p, e_n)
             ep = np.sqrt(e_p[0] ** 2 + e_p[1] ** 2 + e_p[2] ** 2)
             en = np.arcsin(min(np.sqrt(e_n[0] ** 2 + e_n[1] ** 2 + e_n[2] ** 2), 1.0))
-            max_pos[b] = max(max_pos[b], ep)
-            max_nrm[b] = max(max_nrm[b], en)
+            row_pos = max(row_pos, ep)
+            row_nrm = max(row_nrm, en)
             nz = R_face[2, 2]
-            low[b] = min(low[b], p_tip[2] - disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0)))
+            row_low = min(row_low, p_tip[2] - disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0)))
             over = False
             if not (stage1_only and k == k_contact):  # stage 1's own motion only
                 for j in range(7):
                     acc_j = (dq[j] - dq_prev[j]) / dt
                     jrk_j = (acc_j - acc_prev[j]) / dt
-                    max_dq[b, j] = max(max_dq[b, j], abs(dq[j]))
-                    max_acc[b, j] = max(max_acc[b, j], abs(acc_j))
-                    max_jrk[b, j] = max(max_jrk[b, j], abs(jrk_j))
+                    row_dq[j] = max(row_dq[j], abs(dq[j]))
+                    row_acc[j] = max(row_acc[j], abs(acc_j))
+                    row_jrk[j] = max(row_jrk[j], abs(jrk_j))
                     dq_prev[j] = dq[j]
                     acc_prev[j] = acc_j
-                    over = over or (abs(dq[j]) > abort_lim[0, j] or abs(acc_j) > abort_lim[1, j]
-                                    or abs(jrk_j) > abort_lim[2, j])
+                    over = over or (abs(dq[j]) > lim_[0, j] or abs(acc_j) > lim_[1, j]
+                                    or abs(jrk_j) > lim_[2, j])
             if over:  # past the limits: this candidate is out, stop unrolling it
                 c_pos[b] = np.inf
                 c_vel[b] = np.inf
@@ -126,12 +139,14 @@ def _rollouts(
                 err = 0.0
                 for r in range(3):
                     err += ((p_tip[r] - p_prev[r]) / dt - v_cmd_prev[r]) * n_cmd_prev[r]
-                max_nse[b] = max(max_nse[b], abs(err))
+                row_nse = max(row_nse, abs(err))
             for j in range(7):
                 q[j] += dt * dq[j]
             v_cmd_prev[:] = v_d
             n_cmd_prev[:] = n_d
             p_prev[:] = p_tip
+        max_pos[b], max_nrm[b], low[b], max_nse[b] = row_pos, row_nrm, row_low, row_nse
+        max_dq[b], max_acc[b], max_jrk[b] = row_dq, row_acc, row_jrk
     return max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc, max_jrk
 
 
