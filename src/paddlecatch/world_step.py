@@ -61,7 +61,7 @@ def _constants(system: CatchSystem) -> tuple:
     space, the paddle, the physics (computed once per system)."""
     kin, paddle = system.kinematics, system.robot.paddle
     return (kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip,
-            system._fk_work, paddle.radius, paddle.thickness, paddle.restitution, paddle.friction,
+            system.fk_work, paddle.radius, paddle.thickness, paddle.restitution, paddle.friction,
             *physics_args(system.physics))
 
 

@@ -54,7 +54,9 @@ class CatchSystem:
         return self.physics.ball_radius + 0.5 * self.robot.paddle.thickness
 
     @cached_property
-    def _fk_work(self) -> tuple:
+    def fk_work(self) -> tuple:
+        """Scratch arrays of the compiled forward kinematics (one set per system; the
+        single-configuration paths reuse it)."""
         return K.new_work()
 
     def arm_at(self, q: np.ndarray, face: float = 1.0) -> ArmKinematics:
@@ -64,7 +66,7 @@ class CatchSystem:
         kin = self.kinematics
         p, R, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
         K.fk_into(np.asarray(q, float), kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip,
-                  kin.p_link7_tip, float(face), self._fk_work, p, R, J)
+                  kin.p_link7_tip, float(face), self.fk_work, p, R, J)
         return ArmKinematics(p[None], R[None], J[None])
 
     def arm(self, q: np.ndarray, face: np.ndarray) -> ArmKinematics:
