@@ -86,7 +86,7 @@ def world_step(system: CatchSystem, q: np.ndarray, dq: np.ndarray, face: float,
     v_tip, w_tip, out = np.empty(3), np.empty(3), np.empty((5, 3))
     pe, ge, gap = _world_step(q, dq, face, arm.p_world_tip[0], ball.p_world, ball.v_world,
                               ball.w_world, q_new, p, R, J, v_tip, w_tip, out, *_constants(system))
-    p_b, v_b, w_b, u, n = out  # views of one buffer, never written again
+    p_b, v_b, w_b, u, n = out[0], out[1], out[2], out[3], out[4]  # views, never written again
     step = StepResult(BallState(p_b, v_b, w_b), EVENTS[pe], EVENTS[ge], max(gap, 0.0), gap, u, n)
     return WorldStep(q_new, ArmKinematics(p[None], R[None], J[None]), v_tip, w_tip, step)
 

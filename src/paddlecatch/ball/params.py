@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -77,10 +78,12 @@ class PhysicsConfig:
             if not (np.isfinite(value) and low <= value <= high):
                 raise ConfigError(f"physics.{name}", f"got {value!r}", f"[{low}, {high}]")
 
-    @property
+    @cached_property
     def g_world(self) -> np.ndarray:
-        """Gravity vector in the world [m/s^2]."""
-        return np.array([0.0, 0.0, -self.gravity])
+        """Gravity vector in the world [m/s^2] (read-only; made once per config)."""
+        g = np.array([0.0, 0.0, -self.gravity])
+        g.setflags(write=False)
+        return g
 
     @property
     def drag_per_mass(self) -> float:

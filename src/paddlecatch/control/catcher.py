@@ -40,8 +40,10 @@ from paddlecatch.control.tracking import ArmKinematics
 
 
 def _norm3(v: np.ndarray) -> float:
-    """Length of a 3-vector (np.linalg.norm costs more than the arithmetic here)."""
-    return math.sqrt(float(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]))
+    """Length of a 3-vector (np.linalg.norm, or arithmetic on numpy scalars, costs more
+    than Python floats here)."""
+    x, y, z = v.tolist()
+    return math.sqrt(x * x + y * y + z * z)
 
 
 @dataclass(frozen=True)
