@@ -19,8 +19,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from paddlecatch.ball.kernels import physics_args, step_ball_kernel
-from paddlecatch.ball.physics import EVENTS, StepResult
+from paddlecatch.ball.kernels import physics_args, step_ball_kernel, step_result
+from paddlecatch.ball.physics import StepResult
 from paddlecatch.ball.state import BallState
 from paddlecatch.control import kernels as K
 from paddlecatch.control.tracking import ArmKinematics
@@ -87,7 +87,7 @@ def world_step(system: CatchSystem, q: np.ndarray, dq: np.ndarray, face: float,
     pe, ge, gap = _world_step(q, dq, face, arm.p_world_tip[0], ball.p_world, ball.v_world,
                               ball.w_world, q_new, p, R, J, v_tip, w_tip, out, *_constants(system))
     p_b, v_b, w_b, u, n = out[0], out[1], out[2], out[3], out[4]  # views, never written again
-    step = StepResult(BallState(p_b, v_b, w_b), EVENTS[pe], EVENTS[ge], max(gap, 0.0), gap, u, n)
+    step = step_result(p_b, v_b, w_b, pe, ge, gap, u, n)
     return WorldStep(q_new, ArmKinematics(p[None], R[None], J[None]), v_tip, w_tip, step)
 
 

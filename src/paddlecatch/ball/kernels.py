@@ -179,4 +179,10 @@ def step_ball_fast(state: BallState, disc, cfg: PhysicsConfig):
                 disc.thickness, disc.restitution, disc.friction)
     p, v, w, pe, ge, gap, u, n = step_ball_kernel(
         state.p_world, state.v_world, state.w_world, *args, *physics_args(cfg))
-    return StepResult(BallState(p, v, w), EVENTS[pe], EVENTS[ge], max(gap, 0.0), gap, u, n)
+    return step_result(p, v, w, pe, ge, gap, u, n)
+
+
+def step_result(p, v, w, paddle_event, ground_event, gap_raw, u, n):
+    """The ``StepResult`` of the kernel's outputs (events as codes, the raw gap)."""
+    return StepResult(BallState(p, v, w), EVENTS[paddle_event], EVENTS[ground_event],
+                      max(gap_raw, 0.0), gap_raw, u, n)

@@ -193,7 +193,9 @@ def _septic(p0, v0, a0, j0, p1, v1, a1, j1, duration) -> np.ndarray:
 
 
 _ONE, _NIL = np.ones((1, 3)), np.zeros((1, 3))
-END_POINT_WEIGHT = septic_coefficients(_NIL, _NIL, _NIL, _NIL, _ONE, _NIL, _NIL, _NIL, np.ones(1))[0, :, 0]
+# the end point enters every coefficient with a fixed weight (not scaled by T)
+END_POINT_WEIGHT = septic_coefficients(
+    _NIL, _NIL, _NIL, _NIL, _ONE, _NIL, _NIL, _NIL, np.ones(1))[0, :, 0]
 
 
 def _unit_septics(slots: tuple[int, int, int]) -> np.ndarray:
@@ -240,8 +242,6 @@ class ReferenceFamily:
         self._start = _septic(np.broadcast_to(p0_tip, (B, 3)), v0, a0, z, z, z, z, z, T)
         jerk = stop_initial_jerk(cands.v_ball, cands.a_ball, cands.slowdown)
         self._motion = _septic(z, z, z, z, z, cands.v_ball, cands.a_ball, jerk, T)
-        # the end point enters every coefficient with a fixed weight (not scaled by T)
-        self._end_weight = END_POINT_WEIGHT
         zero = np.zeros(3)
         self._start_state = (np.asarray(p0_tip, float), zero if v0_tip is None else v0_tip,
                              zero if a0_tip is None else a0_tip)
@@ -254,32 +254,17 @@ class ReferenceFamily:
         if match >= 1.0:
             return cands.n_c, cands.p_tip
         if match not in self._ends:
-            self._ends[match] = self._blend(match, slice(None))
+            # the less of the ball's velocity the paddle takes, the less it turns toward
+            # the catching normal (a plain block keeps its face where it is)
+            n_c = normalize(match * cands.n_c + (1.0 - match) * self.n_start)
+            self._ends[match] = n_c, cands.p_ball - self.standoff * n_c
         return self._ends[match]
 
-    def end_points(self, match: float, rows: np.ndarray) -> np.ndarray:
-        """(len(rows), 3) tip intercept points [m] of candidates ``rows`` at ``match``
-        (as :meth:`end`, for a few rows without computing the rest)."""
-        if match >= 1.0:
-            return self.cands.p_tip[rows]
-        return self._blend(match, rows)[1]
-
-    def _blend(self, match: float, rows) -> tuple[np.ndarray, np.ndarray]:
-        # the less of the ball's velocity the paddle takes, the less it turns toward
-        # the catching normal (a plain block keeps its face where it is)
-        cands = self.cands
-        n_c = normalize(match * cands.n_c[rows] + (1.0 - match) * self.n_start[rows])
-        return n_c, cands.p_ball[rows] - self.standoff * n_c
-
-    def coefficient_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The spline's coefficients (B, 8, 3) at ``match`` are
-        ``start + match * motion + weight[None, :, None] * p_tip[:, None, :]``:
-        returns (start, motion, weight (8,))."""
-        return self._start, self._motion, self._end_weight
-
     def linear_parts(self) -> tuple[np.ndarray, np.ndarray]:
-        """The septic is linear in its boundary values (velocities scaled by T, and so
-        on), so the coefficients of :meth:`coefficient_parts` are, exactly:
+        """The spline's coefficients (B, 8, 3) at ``match`` are ``start + match * motion +
+        END_POINT_WEIGHT[None, :, None] * p_tip[:, None, :]`` (p_tip from :meth:`end`),
+        and the septic is linear in its boundary values (velocities scaled by T, and so
+        on), so, exactly:
 
         * start (B, 8, 3) = sum over d, x of X[d, x] T^d START_BASIS[d, x], with X
           (3, 3) the start position, velocity and acceleration (the same for every
@@ -294,7 +279,8 @@ class ReferenceFamily:
         """Stage-1 spline and stage-2 ball reference at ``match`` (see :func:`references`)."""
         cands = self.cands
         n_c, p_tip = self.end(match)
-        coeffs = self._start + match * self._motion + self._end_weight[None, :, None] * p_tip[:, None, :]
+        end = END_POINT_WEIGHT[None, :, None] * p_tip[:, None, :]
+        coeffs = self._start + match * self._motion + end
         spline = InterceptSpline(self.t_start, cands.t_c, coeffs, self.n_start,
                                  *rotation_between(self.n_start, n_c))
         ball_ref = BallStopReference(cands.t_c, cands.slowdown, cands.p_ball, match * cands.v_ball,

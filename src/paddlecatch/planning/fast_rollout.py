@@ -59,7 +59,8 @@ def _rollouts(
         # (or of a view into one) counts references on it, and the threads would take
         # turns at that count's cache line every tick
         Rp_, pp_, R7_, p7_ = Rp.copy(), pp.copy(), R7.copy(), p7.copy()
-        q_rest_, d_joint_, g_, lim_ = q_rest.copy(), d_joint.copy(), g_world.copy(), abort_lim.copy()
+        q_rest_, d_joint_ = q_rest.copy(), d_joint.copy()
+        g_, lim_ = g_world.copy(), abort_lim.copy()
         coeffs_i, n0_i, axis_i = coeffs[i].copy(), n0[i].copy(), axis[i].copy()
         p_c_i, v_c_i, a_c_i, n_c_i = p_c[i].copy(), v_c[i].copy(), a_c[i].copy(), n_c[i].copy()
         work = K.new_work()
@@ -110,7 +111,8 @@ def _rollouts(
             row_pos = max(row_pos, ep)
             row_nrm = max(row_nrm, en)
             nz = R_face[2, 2]
-            row_low = min(row_low, p_tip[2] - disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0)))
+            rim = disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0))
+            row_low = min(row_low, p_tip[2] - rim)
             over = False
             if not (stage1_only and k == k_contact):  # stage 1's own motion only
                 for j in range(7):
@@ -168,7 +170,8 @@ def _constants(system: CatchSystem) -> tuple:
             np.ascontiguousarray(system.q_start, dtype=float), system.length_scale,
             (gains.k_position, gains.k_normal, gains.k_null, gains.damping),
             system.physics.dt, system.physics.g_world, system.standoff,
-            (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp, ctrl.max_normal_rate),
+            (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp,
+             ctrl.max_normal_rate),
             system.planner.hold_time, system.robot.paddle.radius, _abort_limits(system),
             np.asarray(gains.joint_scale, dtype=float))
 

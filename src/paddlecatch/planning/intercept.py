@@ -124,6 +124,16 @@ def accept(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
     return checks
 
 
+def passes(system: CatchSystem, result: RolloutResult, stage1_only: bool = False,
+           follow_through: bool = False) -> np.ndarray:
+    """(B,) the candidates that pass every check of :func:`accept` (a partial match's
+    ``follow_through`` lets the ball bounce: no check that it stays on the paddle)."""
+    checks = accept(system, result, stage1_only=stage1_only)
+    if follow_through:
+        checks.pop("keeps_ball_on_paddle", None)
+    return np.logical_and.reduce(list(checks.values()))
+
+
 def limit_ratios(system: CatchSystem, result: RolloutResult) -> np.ndarray:
     """(B, 3) worst ratio over the joints of each candidate's peak joint speed,
     acceleration and jerk to Franka's limits."""

@@ -57,7 +57,7 @@ from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
-from paddlecatch.planning.intercept import PlanResult, _reason, accept, limit_ratios, make_plan
+from paddlecatch.planning.intercept import PlanResult, _reason, limit_ratios, make_plan, passes
 from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.screen import (
     PARTIAL_SCREEN_DT,
@@ -140,13 +140,7 @@ class _Search:
                               self.ball_ref, stage1_only=stage1_only, dq0=self.dq0,
                               ddq0=self.ddq0, follow_through=self.follow_through, rows=rows,
                               follow_for=PARTIAL_SCREEN_FOLLOW if screen else np.inf)
-        ok = np.ones(len(rows), dtype=bool)
-        checks = accept(system, result, stage1_only=stage1_only)
-        if self.follow_through:
-            checks.pop("keeps_ball_on_paddle", None)
-        for mask in checks.values():
-            ok &= mask
-        return result, ok
+        return result, passes(system, result, stage1_only, self.follow_through)
 
     def evaluate(self, rows: np.ndarray) -> None:
         """Screened stage-1 condition numbers of ``rows`` (inf where the screen rejects;
@@ -398,9 +392,7 @@ def exhaustive_partial_match(system: CatchSystem, ball: BallState, t_now: float 
         spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
                                       match=match)
         result = fast_rollout(system, q0, t_now, cands.face, spline, ball_ref, follow_through=True)
-        checks = accept(system, result)
-        checks.pop("keeps_ball_on_paddle")
-        ok = np.logical_and.reduce(list(checks.values()))
+        ok = passes(system, result, follow_through=True)
         ok &= (1.0 - match) * speed <= system.planner.max_partial_mismatch
         if ok.any():
             rows = np.flatnonzero(ok)
@@ -441,8 +433,8 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
     of each of ``BINDING_PICKS`` stretches of the path are screened (the gentlest
     of all often lies where the arm is stretched or the disc low, and fails there
     for another reason) up to the intercept, and those the screen passes unrolled
-    whole, gentlest first, ``LAZY_BATCH`` at a time. When none is caught, the ideal arm's own plan
-    decides (a whole search).
+    whole, gentlest first, ``LAZY_BATCH`` at a time. When none is caught, the ideal
+    arm's own plan decides (a whole search).
     """
     if search is not None:
         free = _without_limits(system)  # the same controller
@@ -454,12 +446,12 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
         screen = screen_system(free)
         screened = fast_rollout(screen, q0, t_now, cands.face, search.spline, search.ball_ref,
                                 stage1_only=True, rows=picks)
-        picks = picks[np.logical_and.reduce(list(accept(screen, screened, stage1_only=True).values()))]
+        picks = picks[passes(screen, screened, stage1_only=True)]
         for start in range(0, len(picks), LAZY_BATCH):
             rows = picks[start:start + LAZY_BATCH]
             rollout = fast_rollout(free, q0, t_now, cands.face, search.spline, search.ball_ref,
                                    rows=rows)
-            caught = np.flatnonzero(np.logical_and.reduce(list(accept(free, rollout).values())))
+            caught = np.flatnonzero(passes(free, rollout))
             if len(caught):
                 k = int(caught[0])
                 return _limit_words(system, "the gentlest", float(cands.t_c[rows[k]]),

@@ -218,9 +218,9 @@ class Prescreen:
         # over the limits (then / T, T^2 to seconds)
         K = 8  # the septic
         D1, D2 = _derivative_rows(K)
-        self.maps = np.concatenate([np.einsum("sk,xj->kxsj", D1, P.T / lim.dq_max).reshape(3 * K, -1),
-                                    np.einsum("sk,xj->kxsj", D2, P.T / lim.ddq_max).reshape(3 * K, -1)],
-                                   axis=1)
+        self.maps = np.concatenate(
+            [np.einsum("sk,xj->kxsj", D, P.T / limit).reshape(3 * K, -1)
+             for D, limit in ((D1, lim.dq_max), (D2, lim.ddq_max))], axis=1)
 
         # the same for the unit parts of ReferenceFamily.linear_parts, and the end point's
         self.start_maps = START_BASIS.reshape(3, 3, -1) @ self.maps
