@@ -52,6 +52,8 @@ OPTIONAL_TABLES: dict[str, dict[str, tuple[type, float | None, float | None]]] =
         "drag_coefficient": (float, 0.0, 2.0),
         "ground_restitution": (float, 0.0, 1.0),
         "ground_friction": (float, 0.0, 2.0),
+        "robot_restitution": (float, 0.0, 1.0),
+        "robot_friction": (float, 0.0, 2.0),
         "ball_radius": (float, 0.005, 0.2),
         "ball_mass": (float, 0.001, 1.0),
         "gravity": (float, 0.0, 30.0),

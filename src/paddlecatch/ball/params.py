@@ -38,6 +38,11 @@ class PhysicsConfig:
             the paddle's restitution. It models the ball's felt and rubber
             squashing a little without rebounding (a 0.1 m/s rebound would rise
             0.5 mm).
+        robot_restitution: normal restitution of the ball on the robot's body
+            (links, hand, fingers, handle) [-]: hard painted aluminium and
+            plastic, taken as the rigid paddle face's 0.7 (the ITF concrete
+            rebound, 0.73-0.76, bounds a rigid surface from above).
+        robot_friction: Coulomb friction ball felt / robot body [-].
         contact_tolerance: gap below which ball and paddle count as touching
             for the ``contact`` record [m].
         drag: quadratic air drag on (off by default, as in the seed report).
@@ -54,6 +59,8 @@ class PhysicsConfig:
     ground_friction: float = 0.6
     rest_speed: float = 0.1
     stickiness: float = 0.1
+    robot_restitution: float = 0.7
+    robot_friction: float = 0.4
     contact_tolerance: float = 5e-4
     drag: bool = False
     drag_coefficient: float = 0.507
@@ -70,6 +77,8 @@ class PhysicsConfig:
             "ground_friction": (self.ground_friction, 0.0, 2.0),
             "rest_speed": (self.rest_speed, 0.0, 1.0),
             "stickiness": (self.stickiness, 0.0, 5.0),
+            "robot_restitution": (self.robot_restitution, 0.0, 1.0),
+            "robot_friction": (self.robot_friction, 0.0, 2.0),
             "contact_tolerance": (self.contact_tolerance, 0.0, 0.01),
             "drag_coefficient": (self.drag_coefficient, 0.0, 2.0),
             "air_density": (self.air_density, 0.0, 2.0),
