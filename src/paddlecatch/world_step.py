@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from paddlecatch.ball.kernels import physics_args, step_ball_kernel, step_result
+from paddlecatch.ball.kernels import _NO_BODY, physics_args, step_ball_kernel, step_result
 from paddlecatch.ball.physics import StepResult
 from paddlecatch.ball.state import BallState
 from paddlecatch.control import kernels as K
@@ -46,9 +46,10 @@ def _world_step(q, dq, face, p_tip_prev, p_ball, v_ball, w_ball, q_new, p_tip, R
         for j in range(7):
             w += J[3 + r3, j] * dq[j]
         w_tip[r3] = w
-    p, v, w, paddle_event, ground_event, gap, u, n = step_ball_kernel(
+    p, v, w, paddle_event, ground_event, gap, u, n, _, _, _ = step_ball_kernel(
         p_ball, v_ball, w_ball, True, p_tip, R_face, v_tip, w_tip, d_radius, d_thickness, d_e,
-        d_mu, dt, g, k_drag, r, e_ground, mu_ground, rest_speed, stickiness, k_inertia)
+        d_mu, *_NO_BODY, dt, g, k_drag, r, e_ground, mu_ground, rest_speed, stickiness,
+        k_inertia)
     for r3 in range(3):
         ball_out[0, r3], ball_out[1, r3], ball_out[2, r3] = p[r3], v[r3], w[r3]
         ball_out[3, r3], ball_out[4, r3] = u[r3], n[r3]

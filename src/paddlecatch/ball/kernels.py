@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from paddlecatch.ball.params import PhysicsConfig
-from paddlecatch.ball.physics import EVENTS, StepResult
+from paddlecatch.ball.physics import EVENTS, NO_PART, Body, StepResult
 from paddlecatch.ball.state import BallState
 from paddlecatch.identity_cache import by_identity
 
@@ -109,10 +109,16 @@ def _rotate_t(R, x):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thickness, d_e, d_mu,
+                     b_a, b_b, b_radius, b_va, b_vb, b_w, b_e, b_mu,
                      dt, g, k_drag, r, e_ground, mu_ground, rest_speed, stickiness, k_inertia):
     """One step of :func:`paddlecatch.ball.physics.step_ball` (same order, same result).
 
-    Returns p, v, w, paddle_event, ground_event, gap_raw, u_paddle, n_paddle.
+    The body is C capsules (``b_a``, ``b_b`` (C, 3) ends, ``b_radius`` (C,), end
+    velocities ``b_va``, ``b_vb`` and link angular velocities ``b_w`` (C, 3));
+    C = 0 for none.
+
+    Returns p, v, w, paddle_event, ground_event, gap_raw, u_paddle, n_paddle,
+    body_event, body_part, body_gap_raw.
     """
     speed = np.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
     v = v.copy()
@@ -151,13 +157,40 @@ def step_ball_kernel(p, v, w, has_disc, d_p, d_R, d_v, d_w, d_radius, d_thicknes
             v, w, paddle_event, u_out = _impact(v, w, n, v_s, d_e, d_mu, stickiness, r, k_inertia)
             n_out = n
             p = c + r * n
+    body_event, body_part, body_gap, deepest = 0, -1, np.inf, np.inf
+    for i in range(b_radius.shape[0]):
+        ab0, ab1, ab2 = b_b[i, 0] - b_a[i, 0], b_b[i, 1] - b_a[i, 1], b_b[i, 2] - b_a[i, 2]
+        ap0, ap1, ap2 = p[0] - b_a[i, 0], p[1] - b_a[i, 1], p[2] - b_a[i, 2]
+        length2 = ab0 * ab0 + ab1 * ab1 + ab2 * ab2
+        s = 0.0 if length2 <= 0.0 else min(max((ap0 * ab0 + ap1 * ab1 + ap2 * ab2) / length2,
+                                                0.0), 1.0)
+        sp = np.array([b_a[i, 0] + s * ab0, b_a[i, 1] + s * ab1, b_a[i, 2] + s * ab2])
+        off = p - sp
+        distance = np.sqrt(off[0] ** 2 + off[1] ** 2 + off[2] ** 2)
+        gap_i = distance - b_radius[i] - r
+        body_gap = min(body_gap, gap_i)
+        if gap_i > 0.0 or distance <= 0.0:
+            continue
+        n = off / distance
+        arm = b_radius[i] * n
+        c = sp + arm
+        wi = b_w[i]
+        v_s = np.array([(1.0 - s) * b_va[i, 0] + s * b_vb[i, 0] + wi[1] * arm[2] - wi[2] * arm[1],
+                        (1.0 - s) * b_va[i, 1] + s * b_vb[i, 1] + wi[2] * arm[0] - wi[0] * arm[2],
+                        (1.0 - s) * b_va[i, 2] + s * b_vb[i, 2] + wi[0] * arm[1] - wi[1] * arm[0]])
+        v, w, ev, _ = _impact(v, w, n, v_s, b_e, b_mu, stickiness, r, k_inertia)
+        body_event = max(body_event, ev)
+        if gap_i < deepest:
+            deepest, body_part = gap_i, i
+        p = c + r * n
     ground_event = 0
     if p[2] - r <= 0.0:
         n_g = np.array([0.0, 0.0, 1.0])
         v, w, ground_event, _ = _impact(v, w, n_g, np.zeros(3), e_ground, mu_ground, rest_speed,
                                         r, k_inertia)
         p = np.array([p[0], p[1], r])
-    return p, v, w, paddle_event, ground_event, gap_raw, u_out, n_out
+    return (p, v, w, paddle_event, ground_event, gap_raw, u_out, n_out, body_event, body_part,
+            body_gap)
 
 
 @by_identity
@@ -168,21 +201,33 @@ def physics_args(cfg: PhysicsConfig) -> tuple:
 
 
 _NO_DISC = (False, np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0, 0.0)
+_NO_BODY = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)),
+            np.zeros((0, 3)), 0.0, 0.0)
 
 
-def step_ball_fast(state: BallState, disc, cfg: PhysicsConfig):
+def body_args(body: Body | None) -> tuple:
+    """The kernel's body arguments of ``body`` (or of no body)."""
+    if body is None:
+        return _NO_BODY
+    return tuple(np.ascontiguousarray(x, dtype=float) for x in body[:6]) + (
+        float(body.restitution), float(body.friction))
+
+
+def step_ball_fast(state: BallState, disc, cfg: PhysicsConfig, body: Body | None = None):
     """:func:`paddlecatch.ball.physics.step_ball`, compiled (returns a ``StepResult``)."""
     if disc is None:
         args = _NO_DISC
     else:
         args = (True, disc.p_world, disc.R_world, disc.v_world, disc.w_world, disc.radius,
                 disc.thickness, disc.restitution, disc.friction)
-    p, v, w, pe, ge, gap, u, n = step_ball_kernel(
-        state.p_world, state.v_world, state.w_world, *args, *physics_args(cfg))
-    return step_result(p, v, w, pe, ge, gap, u, n)
+    out = step_ball_kernel(state.p_world, state.v_world, state.w_world, *args, *body_args(body),
+                           *physics_args(cfg))
+    return step_result(*out)
 
 
-def step_result(p, v, w, paddle_event, ground_event, gap_raw, u, n):
+def step_result(p, v, w, paddle_event, ground_event, gap_raw, u, n, body_event=0,
+                body_part=NO_PART, body_gap=np.inf):
     """The ``StepResult`` of the kernel's outputs (events as codes, the raw gap)."""
     return StepResult(BallState(p, v, w), EVENTS[paddle_event], EVENTS[ground_event],
-                      max(gap_raw, 0.0), gap_raw, u, n)
+                      max(gap_raw, 0.0), gap_raw, u, n, EVENTS[body_event], int(body_part),
+                      body_gap)

@@ -6,7 +6,11 @@ One step (``step_ball``):
    ``a_drag = -k |v| v`` with ``k = rho C_d A / (2 m)`` when drag is on.
 2. Paddle: the ball sphere against the disc (both faces and the rim) at the
    paddle's pose and velocity of this step.
-3. Ground: the plane z = 0.
+3. Robot body: the ball against every other part of the robot (links, hand,
+   fingers, handle), each a capsule (a segment swept by a radius) at its pose
+   and velocity of this step, with the same contact model (the body's
+   restitution and friction, the part's velocity at the contact point).
+4. Ground: the plane z = 0.
 
 A contact acts only when the ball *approaches* the surface at the contact point
 (relative normal velocity ``u_n < 0``). Then
@@ -14,6 +18,7 @@ A contact acts only when the ball *approaches* the surface at the contact point
 * paddle, ``|u_n| < stickiness``: the normal relative velocity is cancelled -
   the ball takes the paddle's normal velocity and stays in contact;
 * paddle, faster: it bounces, ``u_n' = -e u_n``;
+* robot body: the same, with the body's restitution and friction;
 * ground: bounce with the ITF restitution, or rest below ``rest_speed``.
 
 Tangentially a Coulomb friction impulse, bounded by ``mu`` times the normal
@@ -64,6 +69,35 @@ class Disc(NamedTuple):
     friction: float
 
 
+class Body(NamedTuple):
+    """The robot's body other than the disc at one instant: C capsules (world frame).
+
+    Capsule i is the set of points within ``radius[i]`` of the segment
+    ``a_world[i]``-``b_world[i]``. Its velocity field is the rigid one of its
+    link: the segment point at fraction s moves at ``(1 - s) v_a + s v_b`` (exact
+    for a rigid body: velocity is affine in position), and a point off the axis
+    adds ``w x offset``.
+
+    Attributes:
+        a_world, b_world: (C, 3) segment ends [m]; radius: (C,) [m];
+        v_a_world, v_b_world: (C, 3) velocities of the ends [m/s];
+        w_world: (C, 3) angular velocity of each capsule's link [rad/s];
+        restitution, friction: of the ball on the body [-].
+    """
+
+    a_world: np.ndarray
+    b_world: np.ndarray
+    radius: np.ndarray
+    v_a_world: np.ndarray
+    v_b_world: np.ndarray
+    w_world: np.ndarray
+    restitution: float
+    friction: float
+
+
+NO_PART = -1  #: ``body_part`` of a step that touched no part of the body
+
+
 class StepResult(NamedTuple):
     """Ball state after a step and what its contacts did.
 
@@ -77,6 +111,10 @@ class StepResult(NamedTuple):
         u_paddle: relative velocity ball - paddle at the contact point,
             before the impulse [m/s] (3,), or zeros when not touching.
         n_paddle: contact normal, disc -> ball (3,), or zeros.
+        body_event: the strongest :class:`ContactEvent` against the robot's body.
+        body_part: index of the capsule touched (the deepest), or ``NO_PART``.
+        body_gap_raw: smallest gap between the ball and any capsule before
+            projection [m] (inf without a body).
     """
 
     state: BallState
@@ -86,6 +124,9 @@ class StepResult(NamedTuple):
     paddle_gap_raw: float
     u_paddle: np.ndarray
     n_paddle: np.ndarray
+    body_event: ContactEvent = ContactEvent.NONE
+    body_part: int = NO_PART
+    body_gap_raw: float = float("inf")
 
 
 def flight_step(state: BallState, cfg: PhysicsConfig) -> BallState:
@@ -169,8 +210,55 @@ def resolve_impact(
     return v_new, w_new, event, u
 
 
-def step_ball(state: BallState, disc: Disc | None, cfg: PhysicsConfig) -> StepResult:
-    """Advance the ball one step against the paddle ``disc`` (or none) and the ground."""
+def closest_point_on_segment(p_world: np.ndarray, a_world: np.ndarray,
+                             b_world: np.ndarray) -> tuple[np.ndarray, float]:
+    """Closest point of the segment a-b to ``p_world`` and its fraction s in [0, 1]."""
+    ab = b_world - a_world
+    length2 = float(ab @ ab)
+    s = 0.0 if length2 <= 0.0 else min(max(float((p_world - a_world) @ ab) / length2, 0.0), 1.0)
+    return a_world + s * ab, s
+
+
+def body_contacts(p: np.ndarray, v: np.ndarray, w: np.ndarray, body: Body,
+                  cfg: PhysicsConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, ContactEvent,
+                                               int, float]:
+    """The ball (p, v, w) against every capsule of ``body``, in order.
+
+    Each overlapping capsule the ball approaches gives an impulse (as the paddle:
+    absorbed below the stickiness, else a bounce with the body's restitution,
+    Coulomb friction), and the ball is projected out along that capsule's normal.
+
+    Returns:
+        new p, v, w; the strongest event; the deepest capsule touched (or
+        ``NO_PART``); the smallest raw gap [m].
+    """
+    r = cfg.ball_radius
+    event, part, deepest, gap_min = ContactEvent.NONE, NO_PART, np.inf, np.inf
+    for i in range(len(body.radius)):
+        s_point, s = closest_point_on_segment(p, body.a_world[i], body.b_world[i])
+        offset = p - s_point
+        distance = float(np.linalg.norm(offset))
+        gap = distance - body.radius[i] - r
+        gap_min = min(gap_min, gap)
+        if gap > 0.0 or distance <= 0.0:
+            continue
+        n = offset / distance
+        c = s_point + body.radius[i] * n
+        v_surface = ((1.0 - s) * body.v_a_world[i] + s * body.v_b_world[i]
+                     + np.cross(body.w_world[i], c - s_point))
+        v, w, ev, _ = resolve_impact(v, w, n, v_surface, body.restitution, body.friction,
+                                     cfg.stickiness, cfg)
+        event = max(event, ev)
+        if gap < deepest:
+            deepest, part = gap, i
+        p = c + r * n
+    return p, v, w, ContactEvent(event), part, gap_min
+
+
+def step_ball(state: BallState, disc: Disc | None, cfg: PhysicsConfig,
+              body: Body | None = None) -> StepResult:
+    """Advance the ball one step against the paddle ``disc`` (or none), the robot's
+    ``body`` (or none) and the ground."""
     state = flight_step(state, cfg)
     p, v, w = state
     r = cfg.ball_radius
@@ -190,6 +278,9 @@ def step_ball(state: BallState, disc: Disc | None, cfg: PhysicsConfig) -> StepRe
             if gap_raw < 0.0:  # no penetration: project out along the normal
                 p = c + r * n
         gap = max(gap_raw, 0.0)
+    body_event, body_part, body_gap = ContactEvent.NONE, NO_PART, np.inf
+    if body is not None:
+        p, v, w, body_event, body_part, body_gap = body_contacts(p, v, w, body, cfg)
     ground_event = ContactEvent.NONE
     if p[2] - r <= 0.0:
         n_g = np.array([0.0, 0.0, 1.0])
@@ -198,7 +289,8 @@ def step_ball(state: BallState, disc: Disc | None, cfg: PhysicsConfig) -> StepRe
             cfg.rest_speed, cfg,
         )
         p = np.array([p[0], p[1], r])
-    return StepResult(BallState(p, v, w), paddle_event, ground_event, gap, gap_raw, u_rel, n_out)
+    return StepResult(BallState(p, v, w), paddle_event, ground_event, gap, gap_raw, u_rel, n_out,
+                      body_event, body_part, body_gap)
 
 
 def predict_flight(state: BallState, duration: float, cfg: PhysicsConfig) -> np.ndarray:

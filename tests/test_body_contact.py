@@ -1,0 +1,113 @@
+"""The ball against the robot's body (capsules): restitution, friction, the part's
+motion, no penetration, and the compiled step equal to the numpy one."""
+
+import numpy as np
+import pytest
+
+from paddlecatch.ball.kernels import step_ball_fast
+from paddlecatch.ball.params import PhysicsConfig
+from paddlecatch.ball.physics import NO_PART, Body, ContactEvent, step_ball
+from paddlecatch.ball.state import BallState
+
+CFG = PhysicsConfig()
+R = CFG.ball_radius
+
+
+def vertical_capsule(radius=0.05, v=(0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0), e=0.7, mu=0.0):
+    """One capsule standing on the z axis from z = 0.2 to 0.6."""
+    v = np.array([v], float)
+    return Body(np.array([[0.0, 0.0, 0.2]]), np.array([[0.0, 0.0, 0.6]]), np.array([radius]),
+                v.copy(), v.copy(), np.array([w], float), e, mu)
+
+
+def _throw(state, body, steps=400, cfg=CFG):
+    events, parts, gaps = [], [], []
+    for _ in range(steps):
+        res = step_ball(state, None, cfg, body)
+        state = res.state
+        events.append(res.body_event)
+        parts.append(res.body_part)
+        gaps.append(res.body_gap_raw)
+    return state, events, parts, gaps
+
+
+def test_ball_bounces_off_a_still_capsule_with_the_body_restitution():
+    cfg = PhysicsConfig(gravity=0.0)
+    body = vertical_capsule(e=cfg.robot_restitution)
+    state = BallState.at([0.5, 0.0, 0.4], [-3.0, 0.0, 0.0])
+    state, events, parts, _ = _throw(state, body, 400, cfg)
+    assert events.count(ContactEvent.BOUNCE) == 1
+    assert set(parts) == {NO_PART, 0}
+    # a head-on hit: the normal velocity reverses and shrinks by e
+    assert state.v_world[0] == pytest.approx(3.0 * cfg.robot_restitution, abs=1e-9)
+    assert abs(state.v_world[1]) < 1e-12 and abs(state.v_world[2]) < 1e-12
+
+
+def test_no_penetration_of_the_body_ever():
+    rng = np.random.default_rng(5)
+    body = vertical_capsule()
+    for _ in range(30):
+        p0 = np.array([rng.uniform(0.3, 0.6), rng.uniform(-0.2, 0.2), rng.uniform(0.2, 0.8)])
+        v0 = np.array([-rng.uniform(2.0, 8.0), rng.uniform(-1, 1), rng.uniform(-1, 2)])
+        state = BallState.at(p0, v0)
+        for _ in range(300):
+            state = step_ball(state, None, CFG, body).state
+            s = np.clip(state.p_world[2], 0.2, 0.6)
+            d = np.linalg.norm(state.p_world - np.array([0.0, 0.0, s]))
+            assert d >= 0.05 + R - 1e-9
+
+
+def test_moving_capsule_hits_a_resting_ball():
+    # a link swung at 2 m/s into a ball floating at rest (no gravity): the ball leaves
+    # at (1 + e) times the link's speed along the normal
+    cfg = PhysicsConfig(gravity=0.0)
+    body = vertical_capsule(v=(2.0, 0.0, 0.0))
+    state = BallState.at([0.05 + R + 1e-4, 0.0, 0.4], [0.0, 0.0, 0.0])
+    res = step_ball(state, None, cfg, body._replace(a_world=body.a_world + [[0.002, 0, 0]],
+                                                     b_world=body.b_world + [[0.002, 0, 0]]))
+    assert res.body_event == ContactEvent.BOUNCE
+    assert res.state.v_world[0] == pytest.approx(2.0 * (1.0 + cfg.robot_restitution), abs=1e-9)
+
+
+def test_a_spinning_link_drags_the_ball_by_friction():
+    # the capsule turns about its axis: its surface moves tangentially, and friction
+    # gives the ball a sideways velocity (none without friction)
+    cfg = PhysicsConfig(gravity=0.0)
+    w = (0.0, 0.0, 20.0)
+    state = BallState.at([0.2, 0.0, 0.4], [-2.0, 0.0, 0.0])
+    without = _throw(state, vertical_capsule(w=w, mu=0.0), 200, cfg)[0]
+    with_mu = _throw(state, vertical_capsule(w=w, mu=0.4), 200, cfg)[0]
+    assert abs(without.v_world[1]) < 1e-12
+    # the surface moves at w r = 1 m/s along +y at the contact point (x > 0)
+    assert with_mu.v_world[1] > 0.05
+    assert with_mu.w_world[2] != 0.0
+
+
+def test_slow_approach_is_absorbed_below_the_stickiness():
+    cfg = PhysicsConfig(gravity=0.0)
+    state = BallState.at([0.05 + R + 1e-5, 0.0, 0.4], [-0.5 * cfg.stickiness, 0.0, 0.0])
+    res = step_ball(state, None, cfg, vertical_capsule())
+    assert res.body_event == ContactEvent.STICK
+    assert res.state.v_world[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_compiled_body_step_matches_numpy():
+    rng = np.random.default_rng(11)
+    C = 4
+    for trial in range(40):
+        a = rng.uniform(-0.3, 0.3, (C, 3)) + [0, 0, 0.5]
+        b = a + rng.uniform(-0.2, 0.2, (C, 3))
+        body = Body(a, b, rng.uniform(0.03, 0.07, C), rng.normal(0, 1, (C, 3)),
+                    rng.normal(0, 1, (C, 3)), rng.normal(0, 5, (C, 3)), 0.7, 0.4)
+        # a ball placed near the first capsule's middle, moving toward it
+        mid = 0.5 * (a[0] + b[0])
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        p = mid + direction * (body.radius[0] + R + rng.uniform(-0.01, 0.01))
+        state = BallState.at(p, -direction * rng.uniform(0.0, 4.0), rng.normal(0, 10, 3))
+        want = step_ball(state, None, CFG, body)
+        got = step_ball_fast(state, None, CFG, body)
+        for x, y in zip(want.state, got.state):
+            assert np.allclose(x, y, atol=1e-9), trial
+        assert (got.body_event, got.body_part) == (want.body_event, want.body_part), trial
+        assert got.body_gap_raw == pytest.approx(want.body_gap_raw, abs=1e-12)
