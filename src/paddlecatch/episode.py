@@ -58,10 +58,16 @@ class Episode:
             step, before projection [m] (<= 0: touching, first contact).
         contact_offset: (N,) distance of the contact point from the disc centre
             in the face plane [m] (NaN when not touching).
+        body_event: (N,) :class:`~paddlecatch.ball.physics.ContactEvent` of the ball
+            against the rest of the robot (links, hand, fingers, handle).
+        body_part: (N,) index into ``body_parts`` of the part touched, or -1.
+        body_gap: (N,) smallest gap between the ball and any other part of the
+            robot, before projection [m] (<= 0: touching).
         plan: the stage-0 result; scenario; system; face: +1 / -1.
         arm_stopped_t, frozen_t: when the arm stopped / froze [s] (or None).
         replans: the replans after unplanned separations, in order: each
             ``(t, PlanResult)`` with t the time it was made [s].
+        body_parts: names of the robot's parts that ``body_part`` indexes.
     """
 
     t: np.ndarray
@@ -80,6 +86,9 @@ class Episode:
     contact_velocity: np.ndarray
     contact_offset: np.ndarray
     paddle_gap: np.ndarray
+    body_event: np.ndarray
+    body_part: np.ndarray
+    body_gap: np.ndarray
     plan: PlanResult = field(repr=False)
     scenario: Scenario = field(repr=False)
     system: CatchSystem = field(repr=False)
@@ -87,11 +96,12 @@ class Episode:
     arm_stopped_t: float | None = None
     frozen_t: float | None = None
     replans: tuple = ()
+    body_parts: tuple = ()
 
     ARRAYS = (
         "t", "q", "dq", "tip_pos", "tip_vel", "tip_rot", "ball_pos", "ball_vel", "ball_spin",
         "phase", "contact", "paddle_event", "ground_event", "contact_velocity", "contact_offset",
-        "paddle_gap",
+        "paddle_gap", "body_event", "body_part", "body_gap",
     )
 
     def __len__(self) -> int:
@@ -103,11 +113,12 @@ class _Recorder:
 
     FIELDS = ("t", "q", "dq", "tip_pos", "tip_vel", "tip_rot", "ball_pos", "ball_vel",
               "ball_spin", "phase", "contact", "paddle_event", "ground_event",
-              "contact_velocity", "contact_offset", "paddle_gap")
+              "contact_velocity", "contact_offset", "paddle_gap", "body_event", "body_part",
+              "body_gap")
     SHAPES = {"q": (7,), "dq": (7,), "tip_pos": (3,), "tip_vel": (3,), "tip_rot": (3, 3),
               "ball_pos": (3,), "ball_vel": (3,), "ball_spin": (3,), "contact_velocity": (3,)}
     DTYPES = {"phase": np.int8, "paddle_event": np.int8, "ground_event": np.int8,
-              "contact": bool}
+              "contact": bool, "body_event": np.int8, "body_part": np.int8}
 
     def __init__(self) -> None:
         self.rows: list[tuple] = []
@@ -182,7 +193,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     arm = system.arm_at(q, face)
     rec.add(0.0, q, np.zeros(7), arm.p_world_tip[0], np.zeros(3), arm.R_world_face[0],
             ball.p_world, ball.v_world, ball.w_world, int(catcher.phase), False, 0, 0,
-            np.zeros(3), np.nan, np.inf)
+            np.zeros(3), np.nan, np.inf, 0, -1, np.inf)
     k = 0
     while k < steps:
         t = k * dt
@@ -211,7 +222,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
             (k + 1) * dt, q, dq, p_tip, v_tip, R_face, ball.p_world, ball.v_world, ball.w_world,
             int(catcher.phase), touching, int(step.paddle_event), int(step.ground_event),
             step.u_paddle, K.face_offsets(ball.p_world, p_tip, R_face)[1] if touching else np.nan,
-            step.paddle_gap_raw,
+            step.paddle_gap_raw, int(step.body_event), step.body_part, step.body_gap_raw,
         )
         k += 1
         if _finished(catcher, k * dt, system):

@@ -5,12 +5,18 @@ Outcomes:
 * ``unreachable``: stage 0 found no intercept (the reason says which check failed);
 * ``infeasible``: (``panda`` profile) the ideal arm could catch it, but not within
   Franka's limits (the reason names the binding limit);
+* ``blocked``: the ball struck another part of the robot (a link, the hand, a
+  finger, the handle) before it reached the paddle; the reason names the part;
 * ``missed``: a plan existed but the ball never touched the paddle;
-* ``caught``: after first contact the ball never touches the ground, and at the
-  end of the recording - which runs at least 0.5 s past the moment the arm
-  stops - it is on the paddle, at rest relative to it (< 2 cm/s). ``contacts``
-  counts the separate touches (separations of more than 20 ms split them): 1 is
-  a clean catch; more means it bounced and was caught again after a replan;
+* ``caught``: after first contact the ball touches neither the ground nor any
+  other part of the robot, and at the end of the recording - which runs at
+  least 0.5 s past the moment the arm stops - it is on the paddle, at rest
+  relative to it (< 2 cm/s) and staying at rest: its velocity relative to the
+  face changes by less than ``CREEP_ACCEL`` over the last ``CREEP_WINDOW`` (a
+  ball creeping down a face tilted by 0.05 deg gathers 8.6 mm/s^2 and would
+  roll off within seconds). ``contacts`` counts the separate touches: a
+  separation of more than 20 ms, or a bounce, ends one, so a caught ball's
+  ``bounces`` is always ``contacts - 1`` (1 contact: a clean catch);
 * ``released``: with ``after`` = drop / roll / toss, the ball was brought to rest
   on the paddle and then let go as asked;
 * ``dropped``: anything else after a first contact (the reason says what).
@@ -30,6 +36,8 @@ FORMAT_VERSION = 1
 MAX_SEPARATION = 0.020  # s
 REST_SPEED = 0.02  # m/s
 MIN_RECORD_AFTER_STOP = 0.5  # s
+CREEP_WINDOW = 0.3  # s at the end of the recording over which creep is measured
+CREEP_ACCEL = 3e-3  # m/s^2: relative acceleration of a ball that stays at rest (tilt 0.018 deg)
 
 
 def first_contact_index(ep: Episode) -> int | None:
@@ -38,20 +46,46 @@ def first_contact_index(ep: Episode) -> int | None:
     return int(rows[0]) if len(rows) else None
 
 
-def contact_runs(contact: np.ndarray, dt: float) -> list[tuple[int, int]]:
-    """(start, end) rows of contact runs, merging gaps up to MAX_SEPARATION."""
+def contact_runs(contact: np.ndarray, dt: float,
+                 paddle_event: np.ndarray | None = None) -> list[tuple[int, int]]:
+    """(start, end) rows of the separate contacts: touching rows, merging gaps up to
+    MAX_SEPARATION, and ending a contact at each bounce (``paddle_event`` BOUNCE)."""
     rows = np.flatnonzero(contact)
     if not len(rows):
         return []
+    bounce = (np.zeros(len(contact), bool) if paddle_event is None
+              else np.asarray(paddle_event) == ContactEvent.BOUNCE)
     gap = int(round(MAX_SEPARATION / dt))
     runs, start, last = [], rows[0], rows[0]
     for r in rows[1:]:
-        if r - last > gap + 1:
+        if r - last > gap + 1 or bounce[last]:
             runs.append((int(start), int(last)))
             start = r
         last = r
     runs.append((int(start), int(last)))
     return runs
+
+
+def body_touches(ep: Episode) -> np.ndarray:
+    """Rows in which the ball touches a part of the robot other than the paddle."""
+    return np.flatnonzero(np.asarray(ep.body_gap) <= 0.0)
+
+
+def part_name(ep: Episode, row: int) -> str:
+    """The name of the robot part the ball touches at ``row``."""
+    part = int(ep.body_part[row])
+    return ep.body_parts[part] if 0 <= part < len(ep.body_parts) else "the robot's body"
+
+
+def creep_acceleration(ep: Episode) -> float:
+    """The ball's acceleration relative to the paddle over the last CREEP_WINDOW
+    [m/s^2]: the slope of a least-squares line through the relative velocity."""
+    n = max(3, int(round(CREEP_WINDOW / ep.system.physics.dt)))
+    t = np.asarray(ep.t[-n:], float)
+    rel = np.asarray(ep.ball_vel[-n:] - ep.tip_vel[-n:], float)
+    tc = t - t.mean()
+    slope = (tc @ (rel - rel.mean(axis=0))) / max(float(tc @ tc), 1e-12)
+    return float(np.linalg.norm(slope))
 
 
 def relative_speed_at_end(ep: Episode) -> float:
@@ -74,13 +108,24 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
     if ep.plan.plan is None:
         return ("infeasible" if ep.plan.infeasible else "unreachable"), ep.plan.reason, {}
     first = first_contact_index(ep)
+    touches = body_touches(ep)
+    if len(touches) and (first is None or touches[0] < first):
+        row = int(touches[0])
+        return ("blocked", f"the ball struck {part_name(ep, row)} at t = {ep.t[row]:.3f} s "
+                "before it reached the paddle", {})
     if first is None:
         return "missed", "the ball never touched the paddle", {}
-    runs = contact_runs(ep.contact, dt)
+    runs = contact_runs(ep.contact, dt, ep.paddle_event)
     runs = [r for r in runs if r[1] >= first]
     ground_after = np.flatnonzero(ep.ground_event[first:] != ContactEvent.NONE)
     details = {"contacts": len(runs)}
     after = ep.system.controller.after
+    let_go = after != "hold" and ep.arm_stopped_t is not None
+    struck = [r for r in touches if r >= first and not (let_go and ep.t[r] > ep.arm_stopped_t)]
+    if struck:
+        row = int(struck[0])
+        return ("dropped", f"after first contact the ball struck {part_name(ep, row)} at "
+                f"t = {ep.t[row]:.3f} s", details)
     if len(ground_after):
         t_ground = float(ep.t[first + ground_after[0]])
         if after != "hold" and ep.arm_stopped_t is not None and t_ground > ep.arm_stopped_t:
@@ -97,6 +142,11 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
         return "dropped", f"the ball still moves at {speed:.3f} m/s relative to the paddle", details
     if ep.arm_stopped_t is None or ep.t[-1] - ep.arm_stopped_t < MIN_RECORD_AFTER_STOP - 1e-9:
         return "dropped", "the arm did not stop in time to hold the ball for 0.5 s", details
+    creep = creep_acceleration(ep)
+    if creep >= CREEP_ACCEL:
+        tilt = np.degrees(np.arccos(np.clip(ep.tip_rot[-1, 2, 2], -1.0, 1.0)))
+        return ("dropped", f"the ball creeps on the face at {creep * 1e3:.1f} mm/s^2 (face "
+                f"tilted {tilt:.3f} deg): it would roll off", details)
     return "caught", "", details
 
 
@@ -138,6 +188,7 @@ def summarize(ep: Episode) -> dict:
         "contact_velocity_mismatch": mismatch,
         "contact_offset": offset,
         "bounces": int(np.sum(ep.paddle_event == ContactEvent.BOUNCE)),
+        "body_contact": _first_body_contact(ep),
         "ground_bounces": int(np.sum(ep.ground_event == ContactEvent.BOUNCE)),
         "contacts": details.get("contacts", 0),
         "replans": [
@@ -150,3 +201,12 @@ def summarize(ep: Episode) -> dict:
         "duration": float(ep.t[-1]),
         "limits": {kind: u.as_dict() for kind, u in usage.items()},
     }
+
+
+def _first_body_contact(ep: Episode) -> dict | None:
+    """When and where the ball first touched a part of the robot other than the paddle."""
+    touches = body_touches(ep)
+    if not len(touches):
+        return None
+    row = int(touches[0])
+    return {"t": float(ep.t[row]), "part": part_name(ep, row)}

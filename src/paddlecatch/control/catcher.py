@@ -235,7 +235,6 @@ class Catcher:
     SETTLE_HOP = 0.05  # m: while settling, a hop at least this high is replanned for
     SETTLE_GAIN = 10.0  # 1/s: settling is unhurried, so the joint-limit filter stays idle
     SETTLE_TILT = 0.3  # s/m: face tilt per sideways ball speed while settling
-    SETTLE_LEVEL_TILT = np.deg2rad(0.2)  # rad: the face counts as level when settling
 
     def _settle(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
         """Keep the face under the ball while it bounces itself out.
@@ -248,13 +247,13 @@ class Catcher:
         bounce - and, once the ball rests on it, the face itself - takes some of
         it away. All of it slowly (gain ``SETTLE_GAIN``), at the height the face
         had. Once the ball rests on the face (slower than ``level_speed``) and the
-        face is level (within ``SETTLE_LEVEL_TILT``) for ``level_hold``, the arm
+        face is level (within the controller's ``level_tilt``, as after any catch) for ``level_hold``, the arm
         stops."""
         if self._settle_z is None:
             self._settle_z = float(arm.p_world_tip[0, 2])
         ctrl = self.controller
         tilt = math.acos(min(max(float(arm.R_world_face[0, 2, 2]), -1.0), 1.0))
-        at_rest = (tilt < self.SETTLE_LEVEL_TILT and self._on_face(arm, p_ball)
+        at_rest = (tilt < ctrl.level_tilt and self._on_face(arm, p_ball)
                    and _norm3(v_ball - self._dq_tip(arm)) < ctrl.level_speed)
         self._settled_ticks = self._settled_ticks + 1 if at_rest else 0
         if self._settled_ticks * self.physics.dt >= ctrl.level_hold and self.stop_started_t is None:

@@ -36,7 +36,9 @@ class ControllerConfig:
             and let it roll off onto the ground), ``toss`` (flick it up and to
             the side).
         level_speed: ball speed below which it counts as at rest [m/s].
-        level_tilt: paddle tilt from horizontal below which it counts as level [rad].
+        level_tilt: paddle tilt from horizontal below which it counts as level [rad]:
+            0.01 deg, so a ball on the frictionless face creeps at most
+            g sin(0.01 deg) = 1.7 mm/s^2 once the arm has stopped.
         level_hold: how long both must hold before the arm stops [s].
         level_timeout: the arm stops at the latest this long after T_s [s].
         stop_duration: time over which the joint velocities ramp to zero [s].
@@ -55,7 +57,7 @@ class ControllerConfig:
     slowdown_choices: tuple[float, ...] = (0.8, 0.65, 0.5, 0.4, 0.33, 0.27, 0.22, 0.18, 0.15)
     after: str = "hold"
     level_speed: float = 0.01
-    level_tilt: float = np.deg2rad(0.05)
+    level_tilt: float = np.deg2rad(0.01)
     level_hold: float = 0.05
     level_timeout: float = 1.5
     stop_duration: float = 0.2
