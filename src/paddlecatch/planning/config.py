@@ -45,6 +45,13 @@ class PlannerConfig:
             most this relative speed at contact [m/s]: the ball rebounds at
             about e times it, slow enough to be caught again after a replan;
             beyond it the throw is ``infeasible``.
+        min_joint_margin: every joint stays at least this far inside Franka's
+            position range over the whole motion, in both profiles: the range
+            is the Panda's kinematics, not a dynamic limit [rad].
+        max_speed_ratio: no joint of an accepted motion is faster than this
+            times Franka's velocity limit, in both profiles: the ``ideal`` arm
+            has unlimited speed in the report's sense (its demos need about
+            5x), but a whip through a singularity is not a catch [-].
         max_replans: after an unplanned separation (a bounce, a ball rolling
             off the rim) the catcher replans from the ball's state at most this
             many times per episode (0: never) [-].
@@ -68,6 +75,8 @@ class PlannerConfig:
     max_replans: int = 4
     limit_margin: float = 0.9
     max_partial_mismatch: float = 1.5
+    min_joint_margin: float = 0.0
+    max_speed_ratio: float = 10.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

@@ -34,7 +34,7 @@ from paddlecatch.planning.system import CatchSystem
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
     hold_time, disc_radius, stage1_only, skip_wait, follow, follow_for, abort_lim, d_joint, dq_init,
-    ddq_init,
+    ddq_init, q_range,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c, rows,
 ):
     Rp, pp, R7, p7 = kin
@@ -53,6 +53,7 @@ def _rollouts(
     max_nse = np.zeros(B)
     max_acc = np.zeros((B, 7))
     max_jrk = np.zeros((B, 7))
+    min_margin = np.full(B, np.inf)
     for b in prange(B):
         i = rows[b]  # the candidate this row unrolls
         # the row's own copies of everything its ticks read: every use of a shared array
@@ -60,7 +61,7 @@ def _rollouts(
         # turns at that count's cache line every tick
         Rp_, pp_, R7_, p7_ = Rp.copy(), pp.copy(), R7.copy(), p7.copy()
         q_rest_, d_joint_ = q_rest.copy(), d_joint.copy()
-        g_, lim_ = g_world.copy(), abort_lim.copy()
+        g_, lim_, q_range_ = g_world.copy(), abort_lim.copy(), q_range.copy()
         coeffs_i, n0_i, axis_i = coeffs[i].copy(), n0[i].copy(), axis[i].copy()
         p_c_i, v_c_i, a_c_i, n_c_i = p_c[i].copy(), v_c[i].copy(), a_c[i].copy(), n_c[i].copy()
         work = K.new_work()
@@ -74,7 +75,7 @@ def _rollouts(
         # this row's records, kept here and written out once at its end: rows are
         # neighbours in the shared outputs, and threads writing the same cache line
         # every tick would take turns at it
-        row_pos, row_nrm, row_low, row_nse = 0.0, 0.0, np.inf, 0.0
+        row_pos, row_nrm, row_low, row_nse, row_margin = 0.0, 0.0, np.inf, 0.0, np.inf
         row_dq, row_acc, row_jrk = np.zeros(7), np.zeros(7), np.zeros(7)
         dq_prev, acc_prev = dq_init.copy(), ddq_init.copy()
         n_prev = n_c[i].copy()
@@ -143,13 +144,16 @@ def _rollouts(
                     err += ((p_tip[r] - p_prev[r]) / dt - v_cmd_prev[r]) * n_cmd_prev[r]
                 row_nse = max(row_nse, abs(err))
             for j in range(7):
+                row_margin = min(row_margin, q[j] - q_range_[0, j], q_range_[1, j] - q[j])
                 q[j] += dt * dq[j]
             v_cmd_prev[:] = v_d
             n_cmd_prev[:] = n_d
             p_prev[:] = p_tip
         max_pos[b], max_nrm[b], low[b], max_nse[b] = row_pos, row_nrm, row_low, row_nse
+        min_margin[b] = row_margin
         max_dq[b], max_acc[b], max_jrk[b] = row_dq, row_acc, row_jrk
-    return max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc, max_jrk
+    return (max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc,
+            max_jrk, min_margin)
 
 
 def _abort_limits(system: CatchSystem) -> np.ndarray:
@@ -173,7 +177,8 @@ def _constants(system: CatchSystem) -> tuple:
             (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp,
              ctrl.max_normal_rate),
             system.planner.hold_time, system.robot.paddle.radius, _abort_limits(system),
-            np.asarray(gains.joint_scale, dtype=float))
+            np.asarray(gains.joint_scale, dtype=float),
+            np.stack([system.profile.limits.q_min, system.profile.limits.q_max]))
 
 
 def fast_rollout(
@@ -203,7 +208,7 @@ def fast_rollout(
     the follow-through for at most this long [s] (a screen's shortcut).
     """
     kin, q_rest, length_scale, gains, dt, g_world, standoff, ball_gains, hold, radius, abort, \
-        d_joint = _constants(system)
+        d_joint, q_range = _constants(system)
     q0 = np.ascontiguousarray(q0, dtype=float)
     dq0 = np.zeros(7) if dq0 is None else np.ascontiguousarray(dq0, dtype=float)
     ddq0 = np.zeros(7) if ddq0 is None else np.ascontiguousarray(ddq0, dtype=float)
@@ -212,7 +217,7 @@ def fast_rollout(
     out = _rollouts(
         kin, q0, q_rest, length_scale, gains, dt, float(t0), g_world, standoff, ball_gains, hold,
         radius, stage1_only, skip_wait, follow_through, float(follow_for), abort, d_joint, dq0,
-        ddq0,
+        ddq0, q_range,
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),

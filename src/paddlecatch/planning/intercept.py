@@ -117,6 +117,9 @@ def accept(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
         "keeps_ball_on_paddle": result.max_normal_speed_error
         <= cfg.normal_speed_margin * system.physics.stickiness,
     }
+    lim = system.profile.limits
+    checks["within_joint_range"] = result.min_joint_margin >= cfg.min_joint_margin
+    checks["no_whip"] = np.all(result.max_joint_speed <= cfg.max_speed_ratio * lim.dq_max, axis=1)
     if stage1_only:
         del checks["keeps_ball_on_paddle"]
     if system.profile.enforce_limits:
@@ -163,6 +166,9 @@ def _reason(counts: dict[str, int]) -> str:
         ("disc_above_ground", "every intercept drives the paddle into the ground"),
         ("keeps_ball_on_paddle",
          "the arm cannot follow the decelerating ball closely enough to keep it on the paddle"),
+        ("within_joint_range", "every intercept takes a joint out of Franka's position range"),
+        ("no_whip", "every intercept needs a joint faster than 10x Franka's velocity limit "
+                    "(a whip through a singularity)"),
     ):
         if counts.get(check, 0) == 0:
             return text

@@ -43,6 +43,9 @@ class RolloutResult(NamedTuple):
         max_joint_accel: (B, 7) peak |finite-difference acceleration| of the
             commands [rad/s^2]; max_joint_jerk: (B, 7) the same for jerk
             [rad/s^3] (the arm starts at rest: the commands before are 0).
+        min_joint_margin: (B,) smallest distance of any joint from its
+            position range over the motion [rad] (< 0: out of Franka's range,
+            which no Panda can reach whatever its speed).
     """
 
     max_position_error: np.ndarray
@@ -57,6 +60,7 @@ class RolloutResult(NamedTuple):
     max_normal_speed_error: np.ndarray
     max_joint_accel: np.ndarray
     max_joint_jerk: np.ndarray
+    min_joint_margin: np.ndarray
 
 
 def _where(mask: np.ndarray, a: TipReference, b: TipReference) -> TipReference:
@@ -90,8 +94,9 @@ def rollout(
     out = RolloutResult(
         np.zeros(B), np.zeros(B), np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf),
         np.tile(q0, (B, 1)), np.zeros((B, 5, 7)), np.full(B, np.inf), np.zeros((B, 7)), np.zeros(B),
-        np.zeros((B, 7)), np.zeros((B, 7)),
+        np.zeros((B, 7)), np.zeros((B, 7)), np.full(B, np.inf),
     )
+    q_min, q_max = system.profile.limits.q_min, system.profile.limits.q_max
     dq_prev, acc_prev = np.zeros((B, 7)), np.zeros((B, 7))
     v_cmd_prev = np.zeros((B, 3))
     radius = system.robot.paddle.radius
@@ -138,6 +143,8 @@ def rollout(
             out.contact_normal_error[c] = e_n[at_contact]
             out.q_contact[c] = q[c]
             out.J_task_contact[c] = res.J_task[at_contact]
+        margin = np.minimum(q[rows] - q_min, q_max - q[rows]).min(axis=1)
+        out.min_joint_margin[rows] = np.minimum(out.min_joint_margin[rows], margin)
         q[rows] = q[rows] + dt * res.dq
         # realised vs commanded normal velocity of the tick that just ended
         in_stage2 = k > k_contact[rows]
