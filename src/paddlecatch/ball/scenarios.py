@@ -104,6 +104,13 @@ NAMED_SCENARIOS: dict[str, Scenario] = _named()
 RANDOM = "random"
 
 
+def _rng(seed: int) -> np.random.Generator:
+    """The generator of a random throw's ``seed`` (an integer >= 0)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError("seed", f"got {seed!r}", "an integer >= 0")
+    return np.random.default_rng(int(seed))
+
+
 @dataclass(frozen=True)
 class ThrowDistribution:
     """Human-like throws that always cross the workspace above the ground.
@@ -133,9 +140,7 @@ class ThrowDistribution:
 
     def sample(self, seed: int, gravity: float = 9.81) -> Scenario:
         """The throw of ``seed`` (reproducible)."""
-        if not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ConfigError("seed", f"got {seed!r}", "an integer >= 0")
-        rng = np.random.default_rng(int(seed))
+        rng = _rng(seed)
         az = rng.uniform(*self.azimuth_range)
         d = rng.uniform(*self.distance_range)
         p0 = np.array([d * np.cos(az), d * np.sin(az), rng.uniform(*self.height_range)])
@@ -183,9 +188,7 @@ class GentleThrows:
 
     def sample(self, seed: int, gravity: float = 9.81) -> Scenario:
         """The gentle lob of ``seed`` (reproducible)."""
-        if not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ConfigError("seed", f"got {seed!r}", "an integer >= 0")
-        rng = np.random.default_rng(int(seed))
+        rng = _rng(seed)
         ux, uy, uz = PADDLE_UP_TIP_WORLD
         z_face = uz + 0.0335 + 0.0075  # ball centre resting on the face
         g = np.array([0.0, 0.0, -gravity])
@@ -207,13 +210,116 @@ class GentleThrows:
         )
 
 
-THROW_DISTRIBUTIONS = {"human": ThrowDistribution, "gentle": GentleThrows}
+@dataclass(frozen=True)
+class TossThrows:
+    """Underhand tosses from a person outside the arm's reach, peaking inside it
+    (``--throws toss``).
+
+    Defined by the thrower, not by the catcher. The person stands in front of
+    or beside the robot (``azimuth_range``, never behind its base); the hand
+    releases the ball ``hand_distance_range`` from the base horizontally,
+    outside the 0.855 m reach (``PlannerConfig.workspace_radius``), at
+    ``hand_height_range``. They aim at an apex - the highest point of the
+    flight - inside the workspace hemisphere: at most ``apex_radius`` from the
+    base, at least ``apex_min_height`` high, its azimuth within ``aim_range``
+    of the release's (the ball travels toward the robot), with a horizontal
+    speed at the apex in ``apex_speed_range`` (a gentle toss, slow near the
+    apex).
+
+    Ballistics tie these together: the time to the apex is
+    t_up = sqrt(2 (z_apex - z_hand) / g), the velocity at release is
+    v = ((p_apex - p_hand)_xy / t_up, g t_up). So the release point and the
+    apex are drawn independently (the release uniform in azimuth, distance and
+    height; the apex uniform in volume over the part of the hemisphere above
+    ``apex_min_height`` and within ``aim_range``) and the pair is rejected
+    unless the apex is above the hand, within ``apex_radius`` and its
+    horizontal speed within ``apex_speed_range``. The path rises from the hand
+    to the apex, so it stays above the ground up to the apex.
+
+    The hand height is the one range widened from a standing person's
+    underhand release (0.5-1.1 m), which admits no toss: the apex must be
+    above the hand and within 0.8 m of the base, so from a hand >= 0.5 m high
+    and >= 0.9 m out the slowest toss (to an apex at 0.46 m out, 0.65 m high:
+    0.44 m across in the 0.18 s a 0.15 m rise takes) is 2.48 m/s at the apex.
+    A toss in ``apex_speed_range`` needs a hand below 0.335 m: the person
+    crouches or kneels to toss into a floor-mounted arm's reach.
+
+    Attributes:
+        azimuth_range: where the person stands: the release point's direction
+            about +z from +x [rad] (+-100 deg: in front and beside).
+        hand_distance_range: the release point's horizontal distance from the
+            base [m].
+        hand_height_range: the release point's height [m] (crouching or
+            kneeling; widened, see above).
+        aim_range: the apex's azimuth minus the release's [rad].
+        apex_radius: the apex's largest distance from the base [m] (inside the
+            0.855 m workspace hemisphere).
+        apex_min_height: the apex's lowest height [m].
+        apex_speed_range: the ball's horizontal speed at the apex [m/s].
+        batch: pairs drawn at a time [-]; max_batches: batches drawn before
+            the ranges are declared to admit no toss [-].
+    """
+
+    azimuth_range: tuple[float, float] = (-np.deg2rad(100.0), np.deg2rad(100.0))
+    hand_distance_range: tuple[float, float] = (0.9, 1.4)
+    hand_height_range: tuple[float, float] = (0.1, 0.4)
+    aim_range: tuple[float, float] = (-np.deg2rad(30.0), np.deg2rad(30.0))
+    apex_radius: float = 0.8
+    apex_min_height: float = 0.3
+    apex_speed_range: tuple[float, float] = (0.4, 1.5)
+    batch: int = 4096
+    max_batches: int = 64
+
+    def __post_init__(self) -> None:
+        for name in ("azimuth_range", "hand_distance_range", "hand_height_range", "aim_range",
+                     "apex_speed_range"):
+            lo, hi = getattr(self, name)
+            if not lo <= hi:
+                raise ConfigError(name, f"got ({lo}, {hi})", "a (low, high) pair with low <= high")
+        if not 0.0 <= self.apex_min_height < self.apex_radius:
+            raise ConfigError("apex_min_height", f"got {self.apex_min_height}",
+                              f"0 <= apex_min_height < apex_radius ({self.apex_radius})")
+
+    def sample(self, seed: int, gravity: float = 9.81) -> Scenario:
+        """The toss of ``seed`` (reproducible): the first accepted pair drawn."""
+        rng = _rng(seed)
+        for _ in range(self.max_batches):
+            p_hand, p_apex = self._draw(rng)
+            rise = p_apex[:, 2] - p_hand[:, 2]
+            t_up = np.sqrt(2.0 * np.clip(rise, 1e-12, None) / gravity)
+            v_xy = (p_apex[:, :2] - p_hand[:, :2]) / t_up[:, None]
+            speed = np.linalg.norm(v_xy, axis=1)
+            lo, hi = self.apex_speed_range
+            ok = ((np.linalg.norm(p_apex, axis=1) <= self.apex_radius) & (rise > 0.0)
+                  & (speed >= lo) & (speed <= hi))
+            if ok.any():
+                i = int(np.argmax(ok))
+                v0 = (*v_xy[i], gravity * t_up[i])
+                return Scenario(RANDOM, f"random underhand toss, seed {seed}",
+                                tuple(float(v) for v in p_hand[i]), tuple(float(v) for v in v0),
+                                int(seed))
+        raise ConfigError("throws", f"the toss ranges admit no throw in {self.batch * self.max_batches}"
+                          " draws", "ranges whose apex is above the hand and within reach")
+
+    def _draw(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(batch, 3) release points and apexes [m], before rejection."""
+        n = self.batch
+        az = rng.uniform(*self.azimuth_range, n)
+        d = rng.uniform(*self.hand_distance_range, n)
+        p_hand = np.stack([d * np.cos(az), d * np.sin(az), rng.uniform(*self.hand_height_range, n)], 1)
+        az_apex = az + rng.uniform(*self.aim_range, n)
+        r = self.apex_radius * np.sqrt(rng.uniform(size=n))  # uniform over the disc's area
+        z = rng.uniform(self.apex_min_height, self.apex_radius, n)
+        return p_hand, np.stack([r * np.cos(az_apex), r * np.sin(az_apex), z], 1)
+
+
+THROW_DISTRIBUTIONS = {"human": ThrowDistribution, "gentle": GentleThrows, "toss": TossThrows}
 
 
 def get_scenario(name: str, seed: int | None = None, throws: str = "human") -> Scenario:
     """A named scenario, or ``random`` with ``seed`` (default 0) drawn from the
     ``throws`` distribution (``human``: human-like throws; ``gentle``: lobs to a
-    paddle held up)."""
+    paddle held up; ``toss``: underhand tosses peaking inside the reach)."""
     if throws not in THROW_DISTRIBUTIONS:
         raise ConfigError("throws", f"unknown distribution {throws!r}", ", ".join(THROW_DISTRIBUTIONS))
     if name == RANDOM:
