@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from paddlecatch.cli import main
+from paddlecatch.ball.scenarios import THROW_DISTRIBUTIONS, get_scenario
+from paddlecatch.cli import THROWS_SUMMARY, main
 
 REQUIRED_ARRAYS = {
     "t": (None,), "q": (None, 7), "dq": (None, 7), "tip_pos": (None, 3), "tip_vel": (None, 3),
@@ -75,6 +76,23 @@ def test_scenarios_lists_initial_states(capsys):
     for name in ("drop-down", "side", "other-side", "random"):
         assert name in out
     assert "+1.330" in out  # drop-down's height
+    for name in THROW_DISTRIBUTIONS:
+        assert name == "human" or f"--throws {name}: " in out
+
+
+def test_every_throw_distribution_has_a_summary_line():
+    assert set(THROWS_SUMMARY) == set(THROW_DISTRIBUTIONS)
+
+
+def test_run_random_toss_writes_the_throw_of_its_seed(tmp_path):
+    out = tmp_path / "toss"
+    assert main(["run", "random", "--throws", "toss", "--seed", "3", "--no-plots", "--no-replay",
+                 "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["scenario"] == "random" and s["seed"] == 3
+    sc = get_scenario("random", 3, "toss")
+    with np.load(out / "episode.npz") as data:
+        assert np.allclose(data["ball_pos"][0], sc.p_world, atol=1e-9)
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -85,6 +103,8 @@ def test_scenarios_lists_initial_states(capsys):
     (["run", "drop-down", "--seed", "3"], "--seed"),
     (["run", "random", "--seed", "-2"], "must be >= 0"),
     (["eval", "--n", "0"], "must be >= 1"),
+    (["run", "random", "--throws", "bogus"], "invalid choice: 'bogus'"),
+    (["eval", "--throws", "bogus"], "invalid choice: 'bogus'"),
 ])
 def test_bad_arguments_exit_2_with_a_message(argv, message, capsys, tmp_path):
     out = tmp_path / "never"

@@ -9,7 +9,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-from paddlecatch.ball.scenarios import NAMED_SCENARIOS, RANDOM, get_scenario, scenario_names
+from paddlecatch.ball.scenarios import (
+    NAMED_SCENARIOS,
+    RANDOM,
+    THROW_DISTRIBUTIONS,
+    get_scenario,
+    scenario_names,
+)
 from paddlecatch.control.config import AFTER_REST_BEHAVIOURS
 from paddlecatch.exceptions import PaddlecatchError
 from paddlecatch.robot.profiles import PLANNED_PROFILES, PROFILES
@@ -58,6 +64,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"error: {message}\n")
 
 
+# one line per entry of THROW_DISTRIBUTIONS (a test checks they match)
+THROWS_SUMMARY = {
+    "human": "human-like throws released 1.5-4 m away at 0.5-2 m height, always crossing "
+             "the workspace",
+    "gentle": "lobs from a hand 0.15-0.3 m from a paddle held up, 0.05-0.15 m above its face, "
+              "0.2-0.35 s of flight (arm paddle-up)",
+    "toss": "underhand tosses from a hand 0.9-1.4 m out, 0.1-0.4 m high (crouching), peaking "
+            "inside the reach at 0.4-1.5 m/s across",
+}
+_THROWS_HELP = "human (default): human-like throws; gentle: lobs to a paddle held up; toss: " \
+               "underhand tosses peaking inside the reach"
+
+
 def make_parser() -> argparse.ArgumentParser:
     robots = [*PROFILES, *PLANNED_PROFILES]
     parser = _Parser(prog="paddlecatch", description=__doc__)
@@ -68,9 +87,8 @@ def make_parser() -> argparse.ArgumentParser:
                      help=f"scenario name: {', '.join(scenario_names())} (default drop-down)")
     run.add_argument("--scenario-file", type=Path, help="TOML scenario file (see README)")
     run.add_argument("--seed", type=_seed, help="seed of the random throw (random only)")
-    run.add_argument("--throws", choices=("human", "gentle"), default=None,
-                     help="random throw distribution: human-like (default) or gentle lobs "
-                          "to a paddle held up (random only)")
+    run.add_argument("--throws", choices=tuple(THROW_DISTRIBUTIONS), default=None,
+                     help=f"random throw distribution (random only): {_THROWS_HELP}")
     run.add_argument("--slowdown", type=_finite_float,
                      help="slowdown time T_s [s] (default: the planner chooses)")
     run.add_argument("--after", choices=AFTER_REST_BEHAVIOURS,
@@ -85,8 +103,8 @@ def make_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="run many random throws in parallel and report")
     ev.add_argument("--n", type=_positive_int, default=200, help="number of throws (default 200)")
     ev.add_argument("--seed", type=_seed, default=0, help="first seed (default 0)")
-    ev.add_argument("--throws", choices=("human", "gentle"), default="human",
-                    help="throw distribution: human-like (default) or gentle lobs to a paddle held up")
+    ev.add_argument("--throws", choices=tuple(THROW_DISTRIBUTIONS), default="human",
+                    help=f"throw distribution: {_THROWS_HELP}")
     ev.add_argument("--jobs", type=_positive_int, default=None, help="processes (default: cores)")
     ev.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
     ev.add_argument("--slowdown", type=_finite_float, help="slowdown time T_s [s]")
@@ -231,13 +249,13 @@ def cmd_scenarios(args) -> int:
         v = "(" + ", ".join(f"{x:+.3f}" for x in sc.v_world) + ")"
         print(f"{sc.name:<12} {p:<28} {v:<28} {sc.description}")
     ex = get_scenario(RANDOM, 0)
-    print(f"{RANDOM:<12} {'--seed N picks one':<28} {'':<28} human-like throws released "
-          "1.5-4 m away at 0.5-2 m height, always crossing the workspace")
+    print(f"{RANDOM:<12} {'--seed N picks one':<28} {'':<28} {THROWS_SUMMARY['human']}")
     p = ", ".join(f"{x:+.3f}" for x in ex.p_world)
     v = ", ".join(f"{x:+.3f}" for x in ex.v_world)
     print(f"{'':<12} e.g. seed 0: p_world ({p}), v_world ({v})")
-    print(f"{'':<12} --throws gentle: lobs from a hand 0.15-0.3 m from a paddle held up, "
-          "0.05-0.15 m above its face, 0.2-0.35 s of flight (arm paddle-up)")
+    for name in THROW_DISTRIBUTIONS:
+        if name != "human":
+            print(f"{'':<12} --throws {name}: {THROWS_SUMMARY[name]}")
     print("\nscenarios marked 'paddle-up' start the arm at the paddle-up pose "
           "(face level at (0.45, 0, 0.45) m); the others at the ready pose")
     return EXIT_OK
