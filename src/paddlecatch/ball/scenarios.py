@@ -298,15 +298,17 @@ class TossThrows:
                 return Scenario(RANDOM, f"random underhand toss, seed {seed}",
                                 tuple(float(v) for v in p_hand[i]), tuple(float(v) for v in v0),
                                 int(seed))
-        raise ConfigError("throws", f"the toss ranges admit no throw in {self.batch * self.max_batches}"
-                          " draws", "ranges whose apex is above the hand and within reach")
+        draws = self.batch * self.max_batches
+        raise ConfigError("throws", f"the toss ranges admit no throw in {draws} draws",
+                          "ranges whose apex is above the hand and within reach")
 
     def _draw(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """(batch, 3) release points and apexes [m], before rejection."""
         n = self.batch
         az = rng.uniform(*self.azimuth_range, n)
         d = rng.uniform(*self.hand_distance_range, n)
-        p_hand = np.stack([d * np.cos(az), d * np.sin(az), rng.uniform(*self.hand_height_range, n)], 1)
+        z_hand = rng.uniform(*self.hand_height_range, n)
+        p_hand = np.stack([d * np.cos(az), d * np.sin(az), z_hand], 1)
         az_apex = az + rng.uniform(*self.aim_range, n)
         r = self.apex_radius * np.sqrt(rng.uniform(size=n))  # uniform over the disc's area
         z = rng.uniform(self.apex_min_height, self.apex_radius, n)
