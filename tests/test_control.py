@@ -1,5 +1,7 @@
 """The 5-DOF task solver: exactness, null space, closed-loop convergence."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -58,3 +60,37 @@ def test_closed_loop_converges_to_a_static_target(system, face):
 def test_bad_gains_are_rejected():
     with pytest.raises(ConfigError, match="k_position"):
         SolverGains(k_position=-1.0)
+
+
+def test_a_joint_near_its_bound_gives_way_to_the_others():
+    from paddlecatch.control.solve import MIN_LIMIT_WEIGHT, limit_weights
+    from paddlecatch.robot.limits import FRANKA_PANDA_LIMITS as LIM
+
+    from paddlecatch.planning.system import CatchSystem
+
+    system = CatchSystem()
+    q = system.q_start.copy()
+    q[3] = LIM.q_max[3] - 0.05  # joint 4 0.05 rad from its upper bound
+    w = limit_weights(q[None], LIM.q_min, LIM.q_max, 0.3)[0]
+    assert w[3] == pytest.approx((0.05 / 0.3) ** 2 * (3 - 2 * 0.05 / 0.3), abs=1e-12)
+    assert np.all(w[[0, 1, 2, 4, 5, 6]] == 1.0)
+    at_bound = q.copy()
+    at_bound[3] = LIM.q_max[3]
+    assert limit_weights(at_bound[None], LIM.q_min, LIM.q_max, 0.3)[0, 3] == MIN_LIMIT_WEIGHT
+    # a task that the joint near its bound would carry a good share of (no null-space
+    # pull): with the weighting the others carry it, and it is still met
+    gains = dataclasses.replace(system.controller.gains, k_null=0.0)
+    q_range = np.stack([LIM.q_min, LIM.q_max])
+    scale = np.array([1 / system.length_scale] * 3 + [1.0, 1.0])
+    for j in range(7):
+        q = system.q_start.copy()
+        q[j] = LIM.q_max[j] - 0.05
+        arm = system.arm(q[None], np.ones(1))
+        J5 = task_jacobian(arm.J_world_tip, arm.R_world_face)
+        x_dot = (J5[0] @ np.eye(7)[j])[None]  # what joint j alone would do at 1 rad/s
+        free = solve_weighted(J5, x_dot, q[None], system.q_start, system.length_scale, gains)[0]
+        kept = solve_weighted(J5, x_dot, q[None], system.q_start, system.length_scale, gains,
+                              q_range)[0]
+        assert abs(kept[j]) < 0.1 * abs(free[j]), j
+        residual = np.linalg.norm(scale * (J5[0] @ kept - x_dot[0]))
+        assert residual < 0.01 * np.linalg.norm(scale * x_dot[0]), j

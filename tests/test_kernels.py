@@ -41,11 +41,13 @@ def test_fk_and_track_match_numpy(system, joint_scale):
         ref = TipReference(*(RNG.normal(size=(1, 3)) for _ in range(4)))
         ref = ref._replace(n_d=ref.n_d / np.linalg.norm(ref.n_d))
         g = dataclasses.replace(system.controller.gains, joint_scale=joint_scale)
-        res = track_step(arm, q[None], ref, system.q_start, system.length_scale, g)
+        lim = system.profile.limits
+        q_range = np.stack([lim.q_min, lim.q_max])
+        res = track_step(arm, q[None], ref, system.q_start, system.length_scale, g, q_range)
         J5, dq, e_p, e_n = np.empty((5, 7)), np.empty(7), np.empty(3), np.empty(3)
         K.track_into(p, R, J, q, ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], system.q_start,
                      system.length_scale, g.k_position, g.k_normal, g.k_null, g.damping,
-                     np.asarray(g.joint_scale, dtype=float), work,
+                     np.asarray(g.joint_scale, dtype=float), q_range, g.limit_zone, work,
                      J5, dq, e_p, e_n)
         assert np.allclose(dq, res.dq[0], atol=1e-9)
         assert np.allclose(J5, res.J_task[0], atol=1e-12)

@@ -181,6 +181,8 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
         system.planner.workspace_radius, _targets(plan),
         limiter=JointLimiter(system.profile.limits, dt) if system.profile.enforce_limits else None,
         paddle_radius=system.robot.paddle.radius, replan_enabled=max_replans > 0,
+        q_range=np.stack([system.profile.limits.q_min, system.profile.limits.q_max]),
+        max_speed=system.planner.max_speed_ratio * system.profile.limits.dq_max,
     )
     face = float(catcher.face)
     duration = _duration(system, plan) if max_duration is None else max_duration

@@ -37,6 +37,7 @@ from paddlecatch.control.references import (
 from paddlecatch.control.splines import smoothstep7
 from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.tracking import ArmKinematics
+from paddlecatch.robot.limits import FRANKA_PANDA_LIMITS
 
 
 def _norm3(v: np.ndarray) -> float:
@@ -44,6 +45,12 @@ def _norm3(v: np.ndarray) -> float:
     than Python floats here)."""
     x, y, z = v.tolist()
     return math.sqrt(x * x + y * y + z * z)
+
+
+def _guarded(dq: np.ndarray, max_speed: np.ndarray) -> np.ndarray:
+    """``dq`` scaled down as a whole so that no joint is faster than ``max_speed``."""
+    ratio = float(np.max(np.abs(dq) / max_speed))
+    return dq if ratio <= 1.0 else dq / ratio
 
 
 @dataclass(frozen=True)
@@ -79,6 +86,10 @@ class Catcher:
         controller: gains and timings; physics: ball parameters (radius, g, dt).
         q_rest: null-space target [rad]; length_scale: L [m]; standoff: [m];
         workspace_radius: [m]; targets: the plan, or None (the arm waits).
+        q_range: (2, 7) joint position bounds [rad] near which a joint gives way
+            to the others (Franka's range by default).
+        max_speed: (7,) the ``ideal`` arm's joint speed guard [rad/s]: a command
+            faster than this on any joint is scaled down as a whole (None: none).
     """
 
     controller: ControllerConfig
@@ -111,6 +122,9 @@ class Catcher:
     _touched: bool = False
     _settled_ticks: int = 0
     _dq_before: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    q_range: np.ndarray = field(default_factory=lambda: np.stack(
+        [FRANKA_PANDA_LIMITS.q_min, FRANKA_PANDA_LIMITS.q_max]))
+    max_speed: np.ndarray | None = None
 
     @property
     def face(self) -> int:
@@ -147,7 +161,12 @@ class Catcher:
             dq_des = self._settle(t, q, arm, p_ball, v_ball)
         else:
             dq_des = self._track(t, q, arm, p_ball, v_ball)
-        dq = dq_des if self.limiter is None else self.limiter(dq_des, q)
+        if self.limiter is not None:
+            dq = self.limiter(dq_des, q)
+        elif self.max_speed is not None:
+            dq = _guarded(dq_des, self.max_speed)
+        else:
+            dq = dq_des
         # the commands are fresh arrays, never changed after they are returned: kept as they are
         self._dq_before, self._dq_last = self._dq_last, dq
         if self.replan_enabled:
@@ -300,7 +319,7 @@ class Catcher:
         K.track_into(arm.p_world_tip[0], arm.R_world_face[0], arm.J_world_tip[0], q,
                      ref.p_d[0], ref.v_d[0], ref.n_d[0], ref.w_d[0], self.q_rest,
                      self.length_scale, k_p, k_n, g.k_null, g.damping,
-                     joint_scale, self._work, J5, dq, e_p, e_n)
+                     joint_scale, self.q_range, g.limit_zone, self._work, J5, dq, e_p, e_n)
         return dq
 
     def _dq_tip(self, arm: ArmKinematics) -> np.ndarray:

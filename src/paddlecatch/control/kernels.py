@@ -35,7 +35,7 @@ def new_work():
     return (
         np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty((7, 3)), np.empty((7, 3)),
         np.empty((5, 7)), np.empty((5, 5)), np.empty((5, 5)), np.empty(5), np.empty(5),
-        np.empty(5), np.empty(7),
+        np.empty(5), np.empty(7), np.empty(7),
     )
 
 
@@ -78,10 +78,18 @@ def fk_into(q, Rp, pp, R7, p7, face, work, p_tip, R_face, J):
 
 @njit(**JIT)
 def track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
-               k_p, k_n, k_0, mu, d, work, J5, dq, e_p, e_n):
+               k_p, k_n, k_0, mu, d_joint, q_range, zone, work, J5, dq, e_p, e_n):
     """Fill the task Jacobian J5 (5, 7), the command dq (7,) and the errors
-    e_p = p_d - p, e_n = n x n_d; see :mod:`paddlecatch.control.solve` (d: (7,) joint scale)."""
+    e_p = p_d - p, e_n = n x n_d; see :mod:`paddlecatch.control.solve` (d_joint: (7,)
+    joint scale, shrunk within ``zone`` [rad] of the bounds ``q_range`` (2, 7))."""
     Js, A, Lc, x, rhs, y, z0 = work[5], work[6], work[7], work[8], work[9], work[10], work[11]
+    d = work[12]
+    for k in range(7):
+        w = 1.0
+        if zone > 0.0:
+            s = min(max(min(q[k] - q_range[0, k], q_range[1, k] - q[k]) / zone, 0.0), 1.0)
+            w = max(s * s * (3.0 - 2.0 * s), 1e-3)  # solve.MIN_LIMIT_WEIGHT
+        d[k] = d_joint[k] * w
     for k in range(7):
         for r in range(3):
             J5[r, k] = J[r, k]

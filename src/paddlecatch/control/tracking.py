@@ -62,10 +62,12 @@ def track_step(
     q_rest: np.ndarray,
     length_scale: float,
     gains: SolverGains,
+    q_range: np.ndarray | None = None,
 ) -> TrackResult:
-    """Joint velocities that track ``ref`` (5-DOF task + null-space pull to ``q_rest``)."""
+    """Joint velocities that track ``ref`` (5-DOF task + null-space pull to ``q_rest``;
+    ``q_range`` (2, 7): the position bounds near which a joint gives way [rad])."""
     J_task = task_jacobian(arm.J_world_tip, arm.R_world_face)
     e_p, e_n = task_errors(arm.p_world_tip, arm.R_world_face, ref.p_d, ref.n_d)
     x_dot = task_command(arm.R_world_face, e_p, e_n, ref.v_d, ref.w_d, gains)
-    dq = solve_weighted(J_task, x_dot, q, q_rest, length_scale, gains)
+    dq = solve_weighted(J_task, x_dot, q, q_rest, length_scale, gains, q_range)
     return TrackResult(dq, e_p, e_n, J_task)

@@ -38,7 +38,7 @@ def _rollouts(
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c, rows,
 ):
     Rp, pp, R7, p7 = kin
-    k_p, k_n, k_0, mu = gains
+    k_p, k_n, k_0, mu, zone = gains
     k_bp, k_bd, f_min, ramp, max_rate = ball_gains
     B = len(rows)
     max_pos = np.zeros(B)
@@ -106,7 +106,7 @@ def _rollouts(
                                   K.feedback_weight(t - t_c_i, ramp), max_rate, p_d, v_d, n_d, w_d)
                 n_prev[:] = n_d
             K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest_, length_scale,
-                         k_p, k_n, k_0, mu, d_joint_, work, J5, dq, e_p, e_n)
+                         k_p, k_n, k_0, mu, d_joint_, q_range_, zone, work, J5, dq, e_p, e_n)
             ep = np.sqrt(e_p[0] ** 2 + e_p[1] ** 2 + e_p[2] ** 2)
             en = np.arcsin(min(np.sqrt(e_n[0] ** 2 + e_n[1] ** 2 + e_n[2] ** 2), 1.0))
             row_pos = max(row_pos, ep)
@@ -172,7 +172,7 @@ def _constants(system: CatchSystem) -> tuple:
     ctrl, gains, kin = system.controller, system.controller.gains, system.kinematics
     return ((kin.R_parent_joint, kin.p_parent_joint, kin.R_link7_tip, kin.p_link7_tip),
             np.ascontiguousarray(system.q_start, dtype=float), system.length_scale,
-            (gains.k_position, gains.k_normal, gains.k_null, gains.damping),
+            (gains.k_position, gains.k_normal, gains.k_null, gains.damping, gains.limit_zone),
             system.physics.dt, system.physics.g_world, system.standoff,
             (ctrl.ball_kp, ctrl.ball_kd, ctrl.force_floor, ctrl.feedback_ramp,
              ctrl.max_normal_rate),

@@ -97,6 +97,7 @@ def rollout(
         np.zeros((B, 7)), np.zeros((B, 7)), np.full(B, np.inf),
     )
     q_min, q_max = system.profile.limits.q_min, system.profile.limits.q_max
+    q_range = np.stack([q_min, q_max])
     dq_prev, acc_prev = np.zeros((B, 7)), np.zeros((B, 7))
     v_cmd_prev = np.zeros((B, 3))
     radius = system.robot.paddle.radius
@@ -119,7 +120,7 @@ def rollout(
         )
         ref = _where(stage1, ref1, ref2)
         n_prev[rows] = np.where(stage1[:, None], n_prev[rows], ref2.n_d)
-        res = track_step(arm, q[rows], ref, system.q_start, system.length_scale, gains)
+        res = track_step(arm, q[rows], ref, system.q_start, system.length_scale, gains, q_range)
         e_p = np.linalg.norm(res.e_p, axis=1)
         e_n = np.arcsin(np.clip(np.linalg.norm(res.e_n, axis=1), 0.0, 1.0))
         out.max_position_error[rows] = np.maximum(out.max_position_error[rows], e_p)
