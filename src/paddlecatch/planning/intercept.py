@@ -128,12 +128,18 @@ def accept(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
 
 
 def passes(system: CatchSystem, result: RolloutResult, stage1_only: bool = False,
-           follow_through: bool = False) -> np.ndarray:
+           follow_through: bool = False, failures: dict | None = None) -> np.ndarray:
     """(B,) the candidates that pass every check of :func:`accept` (a partial match's
-    ``follow_through`` lets the ball bounce: no check that it stays on the paddle)."""
+    ``follow_through`` lets the ball bounce: no check that it stays on the paddle).
+
+    ``failures``: a dict that counts, per check, the candidates that fail it
+    (a candidate counts for every check it fails)."""
     checks = accept(system, result, stage1_only=stage1_only)
     if follow_through:
         checks.pop("keeps_ball_on_paddle", None)
+    if failures is not None:
+        for name, mask in checks.items():
+            failures[name] = failures.get(name, 0) + int(np.sum(~mask))
     return np.logical_and.reduce(list(checks.values()))
 
 
@@ -155,24 +161,40 @@ def within_limits(system: CatchSystem, result: RolloutResult) -> np.ndarray:
     return np.all(limit_ratios(system, result) <= system.planner.limit_margin, axis=1)
 
 
+CHECK_WORDS = {  # why a candidate fails each check
+    "tracks_whole_path": "the arm cannot track the path to it (singular or too fast)",
+    "meets_ball": "the arm cannot meet the ball there with its velocity",
+    "disc_above_ground": "the paddle would go into the ground",
+    "keeps_ball_on_paddle":
+        "the arm cannot follow the decelerating ball closely enough to keep it on the paddle",
+    "within_joint_range": "a joint would leave Franka's position range",
+    "no_whip": "a joint would turn faster than 10x Franka's velocity limit (a whip through "
+               "a singularity)",
+    "within_limits": "Franka's joint speed, acceleration or jerk limits would be exceeded",
+}
+
+
 def _reason(counts: dict[str, int]) -> str:
     if counts["in_workspace"] == 0:
         return "the ball's path never enters the workspace (0.855 m hemisphere) above the ground"
     if counts["candidates"] == 0:
         return "no intercept leaves room to stop the ball inside the workspace and above the ground"
-    for check, text in (
-        ("tracks_whole_path", "the arm cannot track the path to any intercept (singular or too fast)"),
-        ("meets_ball", "the arm cannot meet the ball with its velocity at any intercept"),
-        ("disc_above_ground", "every intercept drives the paddle into the ground"),
-        ("keeps_ball_on_paddle",
-         "the arm cannot follow the decelerating ball closely enough to keep it on the paddle"),
-        ("within_joint_range", "every intercept takes a joint out of Franka's position range"),
-        ("no_whip", "every intercept needs a joint faster than 10x Franka's velocity limit "
-                    "(a whip through a singularity)"),
-    ):
-        if counts.get(check, 0) == 0:
-            return text
+    for check, text in CHECK_WORDS.items():
+        if check in counts and counts[check] == 0:
+            return f"no intercept passes every check; at the last that pass the others, {text}"
     return "no candidate passed every check"
+
+
+def failure_words(failures: dict[str, int]) -> str:
+    """The reason of an ``unreachable`` plan from the checks its rollouts failed: the
+    check that rejected the most candidates, then the others that rejected any."""
+    failed = sorted(((n, name) for name, n in failures.items() if n > 0), reverse=True)
+    if not failed:
+        return "no candidate passed every check"
+    main = CHECK_WORDS.get(failed[0][1], failed[0][1])
+    rest = [name for _, name in failed[1:]]
+    return (f"no intercept passes every check: at most of them {main}"
+            + (f" (checks also failed: {', '.join(rest)})" if rest else ""))
 
 
 def plan_intercept(

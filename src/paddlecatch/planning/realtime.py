@@ -57,7 +57,14 @@ from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
-from paddlecatch.planning.intercept import PlanResult, _reason, limit_ratios, make_plan, passes
+from paddlecatch.planning.intercept import (
+    PlanResult,
+    _reason,
+    failure_words,
+    limit_ratios,
+    make_plan,
+    passes,
+)
 from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.screen import (
     PARTIAL_SCREEN_DT,
@@ -91,6 +98,7 @@ class _Problem:
         # the prescreen's estimate at any match, its products done once for the plan
         self.estimate = None if self.prescreen is None else self.prescreen.family(family)
         self.ratio = None if self.estimate is None else self.estimate.ratio
+        self.failures: dict[str, int] = {}  # candidates each check rejected (full matches)
 
 
 class _Search:
@@ -140,7 +148,8 @@ class _Search:
                               self.ball_ref, stage1_only=stage1_only, dq0=self.dq0,
                               ddq0=self.ddq0, follow_through=self.follow_through, rows=rows,
                               follow_for=PARTIAL_SCREEN_FOLLOW if screen else np.inf)
-        return result, passes(system, result, stage1_only, self.follow_through)
+        failures = self.problem.failures if not self.follow_through else None
+        return result, passes(system, result, stage1_only, self.follow_through, failures)
 
     def evaluate(self, rows: np.ndarray) -> None:
         """Screened stage-1 condition numbers of ``rows`` (inf where the screen rejects;
@@ -279,7 +288,7 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
         counts["whole_rollouts"] = tried
         if plan is None and system.profile.enforce_limits:
             plan = _partial_match(problem, strides, keep, counts)
-    reason, infeasible = _why(plan, counts), False
+    reason, infeasible = _why(plan, counts, problem.failures if n else {}), False
     if plan is None and n and system.profile.enforce_limits and not moving:
         binding = binding_limit(system, ball, t_now, q0, search)
         if binding:
@@ -491,11 +500,9 @@ def _limit_words(system: CatchSystem, which: str, t_c: float, v_ball: np.ndarray
     return words
 
 
-def _why(plan, counts: dict) -> str:
+def _why(plan, counts: dict, failures: dict) -> str:
     if plan is not None:
         return ""
     if not counts["candidates"]:
         return _reason(counts)
-    if not counts["stage1_passed"]:
-        return "the arm cannot track the path to any intercept, or meet the ball with its velocity"
-    return "the arm cannot follow the decelerating ball closely enough to keep it on the paddle"
+    return failure_words(failures)
