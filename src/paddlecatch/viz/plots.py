@@ -4,7 +4,8 @@
 * ``velocity.png``: ball vs tip velocity, per axis;
 * ``joints.png``: joint velocities;
 
-each with the stage boundaries (phase changes) and the first contact marked.
+each with the stage boundaries (phase changes), the first contact and the first time the
+ball strikes the robot's body (a link, the hand, a finger) marked.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ PHASE_NAMES = {
 AXES = "xyz"
 
 
-def _marks(ax, t, phase, first_contact_t) -> None:
+def _marks(ax, t, phase, first_contact_t, body_t=None) -> None:
     changes = np.flatnonzero(np.diff(phase)) + 1
     gap = 0.02 * (t[-1] - t[0]) if len(t) > 1 else 0.0  # labels closer than this would overlap
     for k, i in enumerate(changes):
@@ -38,6 +39,8 @@ def _marks(ax, t, phase, first_contact_t) -> None:
                 fontsize=7, color="0.4", va="top", rotation=90)
     if first_contact_t is not None:
         ax.axvline(first_contact_t, color="tab:red", lw=1.0, label="first contact")
+    if body_t is not None:
+        ax.axvline(body_t, color="m", lw=1.2, ls=":", label="ball strikes the robot")
 
 
 def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None,
@@ -53,6 +56,8 @@ def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None,
     out_dir = Path(out_dir)
     t, phase = data["t"], data["phase"]
     paths = []
+    struck = np.flatnonzero(np.asarray(data.get("body_gap", np.full(len(t), np.inf))) <= 0.0)
+    body_t = float(t[struck[0]]) if len(struck) else None  # the ball's first touch of the body
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for i, c in enumerate(AXES):
@@ -62,7 +67,7 @@ def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None,
     axes[1].set_ylabel("ball velocity [m/s]")
     axes[1].set_xlabel("t [s]")
     for ax in axes:
-        _marks(ax, t, phase, first_contact_t)
+        _marks(ax, t, phase, first_contact_t, body_t)
         ax.legend(fontsize=8, loc="best")
         ax.grid(alpha=0.3)
     fig.suptitle("Ball kinematics")
@@ -73,7 +78,7 @@ def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None,
         axes[i].plot(t, data["ball_vel"][:, i], label="ball", lw=1.5)
         axes[i].plot(t, data["tip_vel"][:, i], label="paddle tip", lw=1.0, ls="--")
         axes[i].set_ylabel(f"v_{c} [m/s]")
-        _marks(axes[i], t, phase, first_contact_t)
+        _marks(axes[i], t, phase, first_contact_t, body_t)
         axes[i].grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("t [s]")
@@ -87,7 +92,7 @@ def plot_episode(data: dict, out_dir: str | Path, first_contact_t: float | None,
         ax.plot(t, data["dq"][:, j], label=f"joint {j + 1}", lw=1.0)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("joint velocity [rad/s]")
-    _marks(ax, t, phase, first_contact_t)
+    _marks(ax, t, phase, first_contact_t, body_t)
     ax.legend(fontsize=7, ncol=4)
     ax.grid(alpha=0.3)
     fig.suptitle("Joint velocities")

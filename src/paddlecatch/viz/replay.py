@@ -40,6 +40,7 @@ JOINT_NAMES = tuple(f"panda_joint{i}" for i in range(1, 8))
 
 BALL_RGB = (214, 232, 40)         # tennis-ball yellow
 CONTACT_RGB = (255, 120, 0)       # ball, ring and trail while touching the paddle
+BODY_HIT_RGB = (220, 30, 160)  # the ball while it touches a link, the hand or a finger
 TRAIL_RGB = (150, 160, 40)
 PATH_RGB = (40, 110, 230)         # predicted ball path
 INTERCEPT_RGB = (40, 110, 230)
@@ -240,7 +241,8 @@ class ReplayScene:
         self.robot.update_cfg(np.asarray(d["q"][row])[self.joint_order])
         self.ball.position = d["ball_pos"][row]
         touching = bool(d["contact"][row])
-        self.ball.color = CONTACT_RGB if touching else BALL_RGB
+        struck = "body_gap" in d and bool(d["body_gap"][row] <= 0.0)
+        self.ball.color = BODY_HIT_RGB if struck else CONTACT_RGB if touching else BALL_RGB
         self.ring.visible = touching
         self.tip.position = d["tip_pos"][row]
         self.tip.wxyz = _wxyz(d["tip_rot"][row])
