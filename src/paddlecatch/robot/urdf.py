@@ -163,6 +163,23 @@ def compose_urdf(paddle: PaddleGeometry | None = None, mesh_paths: str = "packag
     return xml
 
 
+# Keep link names, keep the STL paths absolute, and do not merge the fixed
+# paddle links into the hand (``paddle_tip`` and ``paddle_handle`` stay bodies).
+_MUJOCO_URDF_OPTIONS = (
+    '<mujoco><compiler strippath="false" fusestatic="false" discardvisual="false" '
+    'balanceinertia="true"/></mujoco>'
+)
+
+
+def mujoco_urdf(paddle: PaddleGeometry | None = None) -> str:
+    """The composed URDF, made loadable by MuJoCo: no DAE visuals (MuJoCo reads
+    only the arm's STL collision meshes), absolute mesh paths, and the fixed
+    paddle links kept as bodies (``fusestatic="false"``)."""
+    xml = compose_urdf(paddle, mesh_paths="absolute")
+    xml = re.sub(r"<visual>.*?</visual>", "", xml, flags=re.DOTALL)
+    return re.sub(r"(<robot [^>]*>)", r"\1" + _MUJOCO_URDF_OPTIONS, xml, count=1)
+
+
 def write_urdf(path: str | Path, paddle: PaddleGeometry | None = None,
                mesh_paths: str = "absolute") -> Path:
     """Write the composed URDF to ``path`` and return it."""

@@ -9,12 +9,10 @@ z up, SI units.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from paddlecatch.robot.paddle import PaddleGeometry
-from paddlecatch.robot.urdf import compose_urdf
+from paddlecatch.robot.urdf import mujoco_urdf
 
 JOINT_NAMES = tuple(f"panda_joint{i}" for i in range(1, 8))
 BALL_BODY = "ball"
@@ -24,20 +22,6 @@ JOINT_CAP_RGBA = (0.25, 0.25, 0.28, 1.0)   # hand and fingers
 PADDLE_RGBA = {"paddle_handle": (0.72, 0.52, 0.30, 1.0), "paddle_tip": (0.80, 0.10, 0.10, 1.0)}
 BALL_RGBA = (0.84, 0.91, 0.16, 1.0)
 CONTACT_RGBA = (1.0, 0.47, 0.0, 1.0)
-
-# Keep link names, keep the STL paths absolute, and do not merge the fixed
-# paddle links into the hand (their geoms are coloured by body name).
-_MUJOCO_URDF_OPTIONS = (
-    '<mujoco><compiler strippath="false" fusestatic="false" discardvisual="false" '
-    'balanceinertia="true"/></mujoco>'
-)
-
-
-def mujoco_urdf(paddle: PaddleGeometry | None = None) -> str:
-    """The composed URDF, made loadable by MuJoCo: no DAE visuals, absolute STL paths."""
-    xml = compose_urdf(paddle, mesh_paths="absolute")
-    xml = re.sub(r"<visual>.*?</visual>", "", xml, flags=re.DOTALL)
-    return re.sub(r"(<robot [^>]*>)", r"\1" + _MUJOCO_URDF_OPTIONS, xml, count=1)
 
 
 def build_model(paddle: PaddleGeometry, ball_radius: float, size: tuple[int, int],
