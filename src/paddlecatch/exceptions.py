@@ -35,3 +35,27 @@ class ScenarioError(ConfigError):
 
 class ModelError(PaddlecatchError):
     """The robot model could not be built or loaded."""
+
+
+class RecordingError(PaddlecatchError):
+    """A run folder is missing or its files are damaged.
+
+    Attributes:
+        path: the folder or file.
+    """
+
+    def __init__(self, path, message: str) -> None:
+        self.path = path
+        super().__init__(f"{path}: {message}")
+
+
+class MissingDependency(PaddlecatchError, ImportError):
+    """An optional package is not installed.
+
+    Attributes:
+        package: the missing package; install: the command that installs it.
+    """
+
+    def __init__(self, package: str, install: str) -> None:
+        self.package, self.install = package, install
+        super().__init__(f"{package} is not installed: {install}")
