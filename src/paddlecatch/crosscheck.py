@@ -14,7 +14,8 @@ trajectory and contacts by the rules of :mod:`paddlecatch.outcome`:
   (``released`` when ``after`` is not ``hold`` and it happened after the arm
   stopped); at the end of the recording not on the disc -> ``dropped``
   (``released`` when letting go was asked); on it but moving faster than 2 cm/s
-  relative to it, or creeping along the face (tangential relative acceleration
+  relative to it (averaged over the last 50 ms: a resting ball vibrates on the
+  soft contact), or creeping along the face (tangential relative acceleration
   over the last 0.2 s above ``CREEP_ACCELERATION``), or the arm not stopped 0.5 s
   before the end -> ``dropped``; otherwise ``caught``.
 
@@ -45,6 +46,8 @@ from paddlecatch.outcome import MAX_SEPARATION, MIN_RECORD_AFTER_STOP, REST_SPEE
 from paddlecatch.robot.paddle import PaddleGeometry
 
 CREEP_WINDOW = 0.2  # s: the end window in which the ball must not accelerate along the face
+REST_WINDOW = 0.05  # s: the end speed is the mean relative velocity over this window (four
+# periods of the soft contact's 12.6 ms vibration, which a resting ball keeps at ~1 cm/s)
 CREEP_ACCELERATION = 0.02  # m/s^2
 SELF_DISTANCE_MAX = 0.05  # m: self distances are measured up to this (closer pairs only)
 DISC_DISTANCE_MAX = 0.01  # m: the ball-disc gap is measured up to this (+inf beyond)
@@ -66,7 +69,8 @@ class Trace(NamedTuple):
             ball's centre [m/s]; n_face: (N, 3) the disc's axis (tip frame z).
         disc_dist: (N,) signed ball-disc distance (``mj_geomDistance``), capped at
             ``DISC_DISTANCE_MAX`` [m].
-        disc_normal: (N, 3) contact normal disc -> ball (0 when not touching).
+        disc_normal: (N, 3) contact normal disc -> ball (MuJoCo's when touching,
+            else the face normal on the ball's side).
         floor_dist: (N,) signed ball-floor distance when touching, +inf otherwise [m].
         touches: ((row, body, dist), ...) every ball contact with a robot geom
             other than the disc with dist <= 0 [m].
@@ -116,6 +120,8 @@ def replay(world: MujocoWorld, t: np.ndarray, q: np.ndarray, dq: np.ndarray,
         p_tip = d.xpos[world.tip_body]
         v_rel[k] = v_ball[k] - (vel6[3:] + np.cross(vel6[:3], p_ball[k] - p_tip))
         n_face[k] = d.xmat[world.tip_body].reshape(3, 3)[:, 2]
+        side = 1.0 if (p_ball[k] - p_tip) @ n_face[k] >= 0.0 else -1.0
+        disc_normal[k] = side * n_face[k]  # the face toward the ball, unless a contact says
         disc_dist[k] = mujoco.mj_geomDistance(m, d, disc, ball, DISC_DISTANCE_MAX, None)
         for i in range(d.ncon):
             g1, g2 = d.contact.geom[i]
@@ -134,3 +140,395 @@ def replay(world: MujocoWorld, t: np.ndarray, q: np.ndarray, dq: np.ndarray,
                 touches.append((k, world.geom_body[other], dist))
     return Trace(np.asarray(t, dtype=float), p_ball, v_ball, v_rel, n_face, disc_dist,
                  disc_normal, floor_dist, tuple(touches), worst)
+
+
+class Clearance(NamedTuple):
+    """How close the imposed arm came to itself and to the floor (recorded poses).
+
+    Attributes:
+        max_self_penetration: deepest overlap of two robot geoms not adjacent in
+            the chain [m] (0 when none overlap); self_pair: their bodies ("" when
+            none came within ``SELF_DISTANCE_MAX``); self_t: when [s].
+        min_self_distance: smallest signed distance of such a pair, capped at
+            ``SELF_DISTANCE_MAX`` [m].
+        min_robot_height: lowest point of the moving robot geoms [m] (< 0: below
+            the floor); lowest_body, lowest_t: which and when.
+    """
+
+    max_self_penetration: float
+    min_self_distance: float
+    self_pair: tuple[str, str] | tuple[()]
+    self_t: float | None
+    min_robot_height: float
+    lowest_body: str
+    lowest_t: float
+
+
+def arm_clearance(world: MujocoWorld, t: np.ndarray, q: np.ndarray) -> Clearance:
+    """Self-distances and the lowest point of the robot over the recorded poses.
+
+    Outside the dynamics: a pair is measured with ``mj_geomDistance`` only on the
+    rows where the geoms' bounding spheres come within ``SELF_DISTANCE_MAX``.
+    """
+    mujoco = import_mujoco()
+    m = world.model
+    d = mujoco.MjData(m)
+    n, moving, pairs = len(t), world.moving_geoms, world.self_pairs
+    xpos = np.empty((n, m.ngeom, 3))
+    zrow = np.empty((n, m.ngeom, 3))  # third row of each geom's rotation: z of its local axes
+    for k in range(n):
+        d.qpos[world.arm_qpos] = q[k]
+        mujoco.mj_kinematics(m, d)
+        xpos[k] = d.geom_xpos
+        zrow[k] = d.geom_xmat[:, 6:9]
+    low = np.stack([xpos[:, g, 2] + (zrow[:, g] @ pts.T).min(axis=1)
+                    for g, pts in zip(moving, world.hull_points)], axis=1)
+    k_low, i_low = np.unravel_index(np.argmin(low), low.shape)
+    gap = np.linalg.norm(xpos[:, pairs[:, 0]] - xpos[:, pairs[:, 1]], axis=2)
+    near = gap < m.geom_rbound[pairs[:, 0]] + m.geom_rbound[pairs[:, 1]] + SELF_DISTANCE_MAX
+    best = (SELF_DISTANCE_MAX, (), None)
+    for k in np.flatnonzero(near.any(axis=1)):
+        d.qpos[world.arm_qpos] = q[k]
+        mujoco.mj_kinematics(m, d)
+        for a, b in pairs[near[k]]:
+            dist = mujoco.mj_geomDistance(m, d, a, b, SELF_DISTANCE_MAX, None)
+            if dist < best[0]:
+                best = (dist, (world.geom_body[a], world.geom_body[b]), float(t[k]))
+    return Clearance(max(0.0, -best[0]), float(best[0]), best[1], best[2],
+                     float(low[k_low, i_low]), world.geom_body[moving[i_low]], float(t[k_low]))
+
+
+@dataclass(frozen=True)
+class CrosscheckResult:
+    """MuJoCo's outcome of a recorded episode next to the program's (SI units).
+
+    Attributes:
+        outcome, reason: MuJoCo's outcome (``caught``, ``released``, ``blocked``,
+            ``dropped``, ``missed``) and why.
+        first_contact_t: first ball-disc touch in MuJoCo [s] (or None).
+        contacts: separate disc contacts after the first (20 ms separations split).
+        bounces: disc impacts faster than ``stickiness``; ground_bounces: floor
+            impacts faster than ``rest_speed``.
+        touched: robot bodies other than the disc the ball touched, in order.
+        max_ball_penetration: deepest ball penetration into a robot geom [m];
+            penetration_body: which.
+        max_self_penetration: deepest overlap of non-adjacent robot geoms [m];
+            self_pair: their bodies; min_self_distance: [m] (capped at 5 cm).
+        min_robot_height: lowest point of the moving robot geoms [m]; lowest_body.
+        end_speed: ball speed relative to the paddle at the end [m/s];
+            end_acceleration: its tangential relative acceleration over the
+            last 0.2 s [m/s^2].
+        max_flight_deviation: largest distance between MuJoCo's and the
+            recorded ball before either engine's first contact [m] (None
+            without a recorded path).
+        program_*: the program's outcome, reason, first contact [s], contacts, bounces.
+        agrees: the two outcomes fall in the same class (:func:`outcome_class`).
+        wall_s: time the crosscheck took [s].
+    """
+
+    outcome: str
+    reason: str
+    first_contact_t: float | None
+    contacts: int
+    bounces: int
+    ground_bounces: int
+    touched: tuple[str, ...]
+    max_ball_penetration: float
+    penetration_body: str
+    max_self_penetration: float
+    self_pair: tuple
+    min_self_distance: float
+    min_robot_height: float
+    lowest_body: str
+    end_speed: float
+    end_acceleration: float
+    max_flight_deviation: float | None
+    program_outcome: str
+    program_reason: str
+    program_first_contact_t: float | None
+    program_contacts: int | None
+    program_bounces: int | None
+    agrees: bool
+    wall_s: float
+
+    @property
+    def first_contact_dt(self) -> float | None:
+        """MuJoCo's first contact minus the program's [s] (None unless both touched)."""
+        if self.first_contact_t is None or self.program_first_contact_t is None:
+            return None
+        return self.first_contact_t - self.program_first_contact_t
+
+    def as_dict(self) -> dict:
+        out = dataclasses.asdict(self)
+        out["touched"], out["self_pair"] = list(self.touched), list(self.self_pair)
+        out["first_contact_dt"] = self.first_contact_dt
+        out["program_class"], out["mujoco_class"] = (outcome_class(self.program_outcome),
+                                                     outcome_class(self.outcome))
+        return out
+
+
+def _segments(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) rows of the runs of True in ``mask``."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
+
+
+def _impacts(trace: Trace, touching: np.ndarray, normals: np.ndarray, velocity: np.ndarray,
+             threshold: float) -> int:
+    """Touch runs whose first row approaches faster than ``threshold`` [m/s]."""
+    count = 0
+    for start, _ in _segments(touching):
+        if -float(velocity[start] @ normals[start]) >= threshold:
+            count += 1
+    return count
+
+
+def end_motion(trace: Trace) -> tuple[float, float]:
+    """The ball's speed relative to the paddle at the end, averaged over the last
+    ``REST_WINDOW`` [m/s], and its tangential relative acceleration (least-squares
+    slope over the last ``CREEP_WINDOW``) [m/s^2]."""
+    dt = float(trace.t[1] - trace.t[0])
+    rest = max(1, int(round(REST_WINDOW / dt)))
+    rows = max(2, int(round(CREEP_WINDOW / dt)))
+    t, v = trace.t[-rows:], trace.v_rel[-rows:]
+    n = trace.n_face[-1]
+    v_t = v - np.outer(v @ n, n)
+    slope = np.polyfit(t - t.mean(), v_t, 1)[0]
+    return float(np.linalg.norm(trace.v_rel[-rest:].mean(axis=0))), float(np.linalg.norm(slope))
+
+
+def _first(rows: np.ndarray) -> int | None:
+    return int(rows[0]) if len(rows) else None
+
+
+def classify_trace(trace: Trace, physics: PhysicsConfig, after: str,
+                   arm_stopped_t: float | None) -> tuple[str, str, dict]:
+    """(outcome, reason, details) of MuJoCo's run, by the rules of :mod:`paddlecatch.outcome`.
+
+    Args:
+        trace: from :func:`replay`.
+        physics: the run's physics (dt, stickiness, rest speed, contact tolerance).
+        after: hold / drop / roll / toss.
+        arm_stopped_t: when the arm stopped [s], or None if it never did.
+    """
+    t, dt = trace.t, physics.dt
+    touching = trace.disc_dist <= 0.0
+    near = trace.disc_dist <= physics.contact_tolerance
+    floor = trace.floor_dist <= 0.0
+    details = {
+        "contacts": 0,
+        "bounces": _impacts(trace, touching, trace.disc_normal, trace.v_rel, physics.stickiness),
+        "ground_bounces": _impacts(trace, floor, np.tile([0.0, 0.0, 1.0], (len(t), 1)),
+                                   trace.v_ball, physics.rest_speed),
+    }
+    first = _first(np.flatnonzero(touching))
+    details["first"] = first
+    robot = trace.touches[0] if trace.touches else None
+    if robot is not None and (first is None or robot[0] < first):
+        return "blocked", f"the ball struck {robot[1]} at t = {t[robot[0]]:.3f} s before the paddle", details
+    if first is None:
+        return "missed", "the ball never touched the paddle", details
+    details["contacts"] = len([r for r in contact_runs(near, dt) if r[1] >= first])
+    letting_go = after != "hold" and arm_stopped_t is not None
+    ground = _first(np.flatnonzero(floor[first:]))
+    events = [(first + ground, "the ground")] if ground is not None else []
+    events += [(k, body) for k, body, _ in trace.touches if k >= first][:1]
+    if events:
+        k, what = min(events)
+        if letting_go and t[k] > arm_stopped_t:
+            return "released", f"the ball was let go ({after}) and met {what} at t = {t[k]:.3f} s", details
+        verb = "touched the ground" if what == "the ground" else f"struck {what}"
+        return "dropped", f"the ball {verb} at t = {t[k]:.3f} s", details
+    if not near[-1]:
+        if after != "hold":
+            return "released", f"the ball was let go ({after})", details
+        return "dropped", "the ball is not on the paddle at the end of the recording", details
+    speed, accel = end_motion(trace)
+    details["end_speed"], details["end_acceleration"] = speed, accel
+    if speed >= REST_SPEED:
+        return "dropped", f"the ball still moves at {speed:.3f} m/s relative to the paddle", details
+    if accel > CREEP_ACCELERATION:
+        return "dropped", (f"the ball creeps along the face (relative acceleration "
+                           f"{accel:.3f} m/s^2 over the last {CREEP_WINDOW:.1f} s)"), details
+    if arm_stopped_t is None or t[-1] - arm_stopped_t < MIN_RECORD_AFTER_STOP - 1e-9:
+        return "dropped", "the arm did not stop in time to hold the ball for 0.5 s", details
+    return "caught", "", details
+
+
+def stop_time_from_dq(t: np.ndarray, dq: np.ndarray) -> float | None:
+    """First time from which every joint velocity stays 0 to the end [s] (None if it moves at the end)."""
+    moving = np.flatnonzero(np.any(dq != 0.0, axis=1))
+    if not len(moving):
+        return float(t[0])
+    return float(t[moving[-1] + 1]) if moving[-1] + 1 < len(t) else None
+
+
+def crosscheck_arrays(t, q, dq, p_ball0, v_ball0, w_ball0, physics: PhysicsConfig,
+                      paddle: PaddleGeometry, program_outcome: str, after: str = "hold", *,
+                      arm_stopped_t: float | None | str = AUTO, program_reason: str = "",
+                      program_first_contact_t: float | None = None,
+                      program_contacts: int | None = None, program_bounces: int | None = None,
+                      ball_pos: np.ndarray | None = None) -> CrosscheckResult:
+    """Replay a recording in MuJoCo (model cached per paddle and physics) and compare.
+
+    Args:
+        t: (N,) [s]; q, dq: (N, 7) the recorded joints [rad], [rad/s] (dq[k]
+            moved q[k-1] to q[k]).
+        p_ball0, v_ball0, w_ball0: (3,) the ball at t[0] [m, m/s, rad/s].
+        physics, paddle: the run's parameters.
+        program_outcome: the program's outcome; after: hold / drop / roll / toss.
+        arm_stopped_t: when the arm stopped [s] (None: never); ``"auto"``: the
+            first time from which dq stays 0.
+        program_reason, program_first_contact_t, program_contacts, program_bounces:
+            the program's figures, carried into the result.
+        ball_pos: (N, 3) the recorded ball [m], for ``max_flight_deviation``.
+
+    Raises:
+        MissingDependency: mujoco is not installed.
+        ConfigError: arrays of the wrong shape.
+    """
+    start = time.perf_counter()
+    t, q, dq = (np.asarray(a, dtype=float) for a in (t, q, dq))
+    n = len(t)
+    if n < 2 or q.shape != (n, 7) or dq.shape != (n, 7):
+        raise ConfigError("episode", f"t {t.shape}, q {q.shape}, dq {dq.shape}",
+                          "t (N,) with N >= 2, q and dq (N, 7)")
+    state0 = [np.asarray(a, dtype=float).reshape(3) for a in (p_ball0, v_ball0, w_ball0)]
+    world = world_for(paddle, physics)
+    trace = replay(world, t, q, dq, *state0)
+    if isinstance(arm_stopped_t, str):
+        arm_stopped_t = stop_time_from_dq(t, dq)
+    outcome, reason, details = classify_trace(trace, physics, after, arm_stopped_t)
+    clearance = arm_clearance(world, t, q)
+    speed, accel = end_motion(trace)
+    first = details["first"]
+    return CrosscheckResult(
+        outcome=outcome, reason=reason,
+        first_contact_t=float(t[first]) if first is not None else None,
+        contacts=details["contacts"], bounces=details["bounces"],
+        ground_bounces=details["ground_bounces"],
+        touched=tuple(dict.fromkeys(body for _, body, _ in trace.touches)),
+        max_ball_penetration=float(trace.max_penetration[0]),
+        penetration_body=trace.max_penetration[1],
+        max_self_penetration=clearance.max_self_penetration, self_pair=clearance.self_pair,
+        min_self_distance=clearance.min_self_distance,
+        min_robot_height=clearance.min_robot_height, lowest_body=clearance.lowest_body,
+        end_speed=speed, end_acceleration=accel,
+        max_flight_deviation=_flight_deviation(trace, ball_pos, first, program_first_contact_t),
+        program_outcome=program_outcome, program_reason=program_reason,
+        program_first_contact_t=program_first_contact_t, program_contacts=program_contacts,
+        program_bounces=program_bounces,
+        agrees=outcome_class(outcome) == outcome_class(program_outcome),
+        wall_s=time.perf_counter() - start,
+    )
+
+
+def _flight_deviation(trace: Trace, ball_pos, first: int | None,
+                      program_first_t: float | None) -> float | None:
+    if ball_pos is None:
+        return None
+    ends = [len(trace.t)]
+    if first is not None:
+        ends.append(first)
+    if program_first_t is not None:
+        ends.append(int(np.searchsorted(trace.t, program_first_t - 1e-9)))
+    end = max(1, min(ends))
+    return float(np.max(np.linalg.norm(trace.p_ball[:end] - np.asarray(ball_pos)[:end], axis=1)))
+
+
+def crosscheck_episode(episode) -> CrosscheckResult:
+    """Crosscheck an in-memory :class:`paddlecatch.episode.Episode`."""
+    from paddlecatch.ball.physics import ContactEvent
+    from paddlecatch.outcome import classify, first_contact_index
+
+    outcome, reason, details = classify(episode)
+    first = first_contact_index(episode)
+    system = episode.system
+    return crosscheck_arrays(
+        episode.t, episode.q, episode.dq, episode.ball_pos[0], episode.ball_vel[0],
+        episode.ball_spin[0], system.physics, system.robot.paddle, outcome,
+        system.controller.after, arm_stopped_t=episode.arm_stopped_t, program_reason=reason,
+        program_first_contact_t=float(episode.t[first]) if first is not None else None,
+        program_contacts=details.get("contacts", 0),
+        program_bounces=int(np.sum(episode.paddle_event == ContactEvent.BOUNCE)),
+        ball_pos=episode.ball_pos,
+    )
+
+
+RUN_ARRAYS = ("t", "q", "dq", "ball_pos", "ball_vel", "ball_spin")
+
+
+def load_run(folder: str | Path) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays and summary of a run folder, checked.
+
+    Raises:
+        RecordingError: the folder, ``episode.npz`` or ``summary.json`` is
+            missing or damaged.
+    """
+    from paddlecatch.recording import NPZ_NAME, SUMMARY_NAME
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise RecordingError(folder, "no such run folder")
+    for name in (NPZ_NAME, SUMMARY_NAME):
+        if not (folder / name).is_file():
+            raise RecordingError(folder, f"holds no {name} (a folder written by paddlecatch run)")
+    try:
+        with np.load(folder / NPZ_NAME) as npz:
+            missing = [k for k in RUN_ARRAYS if k not in npz.files]
+            if missing:
+                raise RecordingError(folder / NPZ_NAME, f"lacks {', '.join(missing)}")
+            data = {k: np.asarray(npz[k]) for k in RUN_ARRAYS}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise RecordingError(folder / NPZ_NAME, f"damaged ({exc})") from None
+    try:
+        summary = json.loads((folder / SUMMARY_NAME).read_text())
+    except (OSError, ValueError) as exc:
+        raise RecordingError(folder / SUMMARY_NAME, f"damaged ({exc})") from None
+    if not isinstance(summary, dict) or "outcome" not in summary:
+        raise RecordingError(folder / SUMMARY_NAME, "has no outcome")
+    n = len(data["t"])
+    shapes = {"q": (n, 7), "dq": (n, 7), "ball_pos": (n, 3), "ball_vel": (n, 3),
+              "ball_spin": (n, 3)}
+    for key, shape in shapes.items():
+        if data[key].shape != shape:
+            raise RecordingError(folder / NPZ_NAME, f"{key} has shape {data[key].shape}, not {shape}")
+    return data, summary
+
+
+def run_parameters(summary: dict) -> tuple[PhysicsConfig, PaddleGeometry]:
+    """The physics and paddle of a run from its ``summary.json`` (defaults for what an
+    older folder does not record)."""
+    physics = summary.get("physics")
+    if physics is None:  # before the summary carried every physics parameter
+        physics = {k: summary[k] for k in ("ball_radius", "stickiness", "drag") if k in summary}
+    paddle = summary.get("paddle")
+    if paddle is None:
+        paddle = {"radius": summary.get("paddle_radius", PaddleGeometry.radius),
+                  "thickness": summary.get("paddle_thickness", PaddleGeometry.thickness)}
+    try:
+        return PhysicsConfig(**physics), PaddleGeometry(**paddle)
+    except TypeError as exc:
+        raise RecordingError("summary.json", f"unknown parameter ({exc})") from None
+
+
+def crosscheck_run(folder: str | Path) -> CrosscheckResult:
+    """Crosscheck a run folder written by ``paddlecatch run`` (episode.npz + summary.json).
+
+    Raises:
+        RecordingError: missing or damaged files; MissingDependency: no mujoco.
+    """
+    data, s = load_run(folder)
+    physics, paddle = run_parameters(s)
+    return crosscheck_arrays(
+        data["t"], data["q"], data["dq"], data["ball_pos"][0], data["ball_vel"][0],
+        data["ball_spin"][0], physics, paddle, s["outcome"], s.get("after", "hold"),
+        arm_stopped_t=s.get("arm_stopped_t"), program_reason=s.get("reason", ""),
+        program_first_contact_t=s.get("first_contact_t"), program_contacts=s.get("contacts"),
+        program_bounces=s.get("bounces"), ball_pos=data["ball_pos"],
+    )
+
+
+__all__ = ["Clearance", "CrosscheckResult", "Trace", "arm_clearance", "classify_trace",
+           "crosscheck_arrays", "crosscheck_episode", "crosscheck_run", "load_run",
+           "outcome_class", "replay", "run_parameters"]

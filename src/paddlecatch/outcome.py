@@ -123,6 +123,7 @@ def summarize(ep: Episode) -> dict:
         "paddle_radius": system.robot.paddle.radius,
         "paddle_thickness": system.robot.paddle.thickness,
         "paddle": dataclasses.asdict(system.robot.paddle),
+        "physics": dataclasses.asdict(system.physics),
         "stickiness": system.physics.stickiness,
         "slowdown": plan.slowdown if plan else system.controller.slowdown,
         "slowdown_requested": system.controller.slowdown,
