@@ -1,4 +1,4 @@
-"""Command line: ``paddlecatch run | scenarios | eval | urdf``. Thin: parse, configure, run, record, report."""
+"""Command line: ``paddlecatch run | scenarios | eval | crosscheck | urdf``. Thin: parse, configure, run, record, report."""
 
 from __future__ import annotations
 
@@ -91,6 +91,12 @@ def make_parser() -> argparse.ArgumentParser:
     ev.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
     ev.add_argument("--slowdown", type=_finite_float, help="slowdown time T_s [s]")
     ev.add_argument("--out", type=Path, default=Path("runs/eval"), help="output folder")
+    ev.add_argument("--crosscheck", action="store_true",
+                    help="also replay every episode in MuJoCo and report the agreement")
+
+    cc = sub.add_parser("crosscheck", help="replay a run in MuJoCo and compare the outcomes")
+    cc.add_argument("dir", type=Path, help="a run folder (episode.npz + summary.json)")
+    cc.add_argument("--json", action="store_true", help="print the result as JSON")
 
     view = sub.add_parser("view", help="live 3D viewer of a run on localhost, with a time slider")
     view.add_argument("dir", type=Path, help="a run folder (with episode.npz)")
@@ -114,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     try:
         return {"run": cmd_run, "scenarios": cmd_scenarios, "eval": cmd_eval,
-                "view": cmd_view, "video": cmd_video, "urdf": cmd_urdf}[args.command](args)
+                "view": cmd_view, "video": cmd_video, "urdf": cmd_urdf,
+                "crosscheck": cmd_crosscheck}[args.command](args)
     except PaddlecatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -248,11 +255,26 @@ def cmd_eval(args) -> int:
     from paddlecatch.evaluate import evaluate, format_report, write_report
 
     build_system(args.robot, args.slowdown)  # validate before starting workers
+    if args.crosscheck:
+        from paddlecatch.mujoco_world import import_mujoco
+
+        import_mujoco()  # fail now, not in every worker
     report = evaluate(args.n, args.seed, args.jobs, args.robot, args.slowdown, progress=True,
-                      throws=args.throws)
+                      throws=args.throws, crosscheck=args.crosscheck)
     path = write_report(report, args.out)
     print(format_report(report))
     print(f"report: {path}")
+    return EXIT_OK
+
+
+def cmd_crosscheck(args) -> int:
+    import json
+
+    from paddlecatch.crosscheck import crosscheck_run
+    from paddlecatch.report import format_crosscheck
+
+    result = crosscheck_run(args.dir).as_dict()
+    print(json.dumps(result, indent=2) if args.json else format_crosscheck(result))
     return EXIT_OK
 
 

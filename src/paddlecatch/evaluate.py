@@ -3,7 +3,9 @@
 ``evaluate(n, seed)`` runs the ``random`` throws of seeds seed .. seed + n - 1
 and reports counts per outcome, the share caught, the median and 95th
 percentile of the contact mismatch, the contact offset and the planning time,
-and the failing seeds with their reasons.
+and the failing seeds with their reasons. With ``crosscheck=True`` each worker also
+replays its episode in MuJoCo (:mod:`paddlecatch.crosscheck`) and the report
+gains a ``crosscheck`` block (:func:`crosscheck_block`).
 """
 
 from __future__ import annotations
@@ -21,13 +23,15 @@ import numpy as np
 
 _SYSTEM = None
 _THROWS = "human"
+_CROSSCHECK = False
 
 
-def _init(robot: str, slowdown: float | None, throws: str = "human") -> None:
+def _init(robot: str, slowdown: float | None, throws: str = "human",
+          crosscheck: bool = False) -> None:
     """Worker setup: one compiled-kernel thread per process (the processes already
     fill the cores), and a warm-up plan so no throw's planning time includes
     loading the compiled kernels."""
-    global _SYSTEM, _THROWS
+    global _SYSTEM, _THROWS, _CROSSCHECK
     import numba
 
     from paddlecatch.ball.scenarios import get_scenario
@@ -38,6 +42,11 @@ def _init(robot: str, slowdown: float | None, throws: str = "human") -> None:
     _THROWS = throws
     _SYSTEM = build_system(robot, slowdown)
     plan_realtime(_SYSTEM, get_scenario("side").initial_state())
+    _CROSSCHECK = crosscheck
+    if crosscheck:  # build (and cache) the MuJoCo model before the first throw
+        from paddlecatch.mujoco_world import world_for
+
+        world_for(_SYSTEM.robot.paddle, _SYSTEM.physics)
 
 
 def run_seed(seed: int) -> dict:
@@ -46,13 +55,53 @@ def run_seed(seed: int) -> dict:
     from paddlecatch.episode import run_episode
     from paddlecatch.outcome import summarize
 
-    s = summarize(run_episode(_SYSTEM, get_scenario("random", seed, _THROWS)))
+    episode = run_episode(_SYSTEM, get_scenario("random", seed, _THROWS))
+    s = summarize(episode)
     m = s["contact_velocity_mismatch"]
-    return {
+    out = {
         "seed": seed, "outcome": s["outcome"], "reason": s["reason"],
         "mismatch": m["total"] if m else None, "offset": s["contact_offset"],
         "planning_ms": s["planning_ms"], "bounces": s["bounces"], "contacts": s["contacts"],
         "limits": max(u["ratio"] for u in s["limits"].values()),
+    }
+    if _CROSSCHECK:
+        from paddlecatch.crosscheck import crosscheck_episode
+
+        out["crosscheck"] = crosscheck_episode(episode).as_dict()
+    return out
+
+
+def _worst(values) -> float | None:
+    vals = [v for v in values if v is not None]
+    return max(vals) if vals else None
+
+
+def crosscheck_block(results: list[dict]) -> dict:
+    """Agreement of the program's outcomes with MuJoCo's over ``results`` (from
+    :func:`run_seed` with the crosscheck on): the rate overall and over the
+    program's catches, the confusion counts (program outcome -> MuJoCo outcome ->
+    count), the worst penetrations and lowest robot point over the caught
+    episodes, the disagreeing seeds and the time per crosscheck."""
+    checks = [(r["seed"], r["crosscheck"]) for r in results]
+    caught = [c for _, c in checks if c["program_outcome"] == "caught"]
+    confusion: dict[str, dict[str, int]] = {}
+    for _, c in checks:
+        row = confusion.setdefault(c["program_outcome"], {})
+        row[c["outcome"]] = row.get(c["outcome"], 0) + 1
+    return {
+        "n": len(checks),
+        "agreement": sum(c["agrees"] for _, c in checks) / len(checks) if checks else None,
+        "agreement_caught": sum(c["agrees"] for c in caught) / len(caught) if caught else None,
+        "n_caught": len(caught),
+        "confusion": {k: dict(sorted(v.items())) for k, v in sorted(confusion.items())},
+        "caught_max_ball_penetration": _worst(c["max_ball_penetration"] for c in caught),
+        "caught_max_self_penetration": _worst(c["max_self_penetration"] for c in caught),
+        "caught_min_robot_height": min((c["min_robot_height"] for c in caught), default=None),
+        "max_first_contact_dt": _worst(abs(c["first_contact_dt"]) for _, c in checks
+                                       if c["first_contact_dt"] is not None),
+        "disagree": [{"seed": seed, "program": c["program_outcome"], "mujoco": c["outcome"],
+                      "reason": c["reason"]} for seed, c in checks if not c["agrees"]],
+        "ms_per_episode": _stats([1e3 * c["wall_s"] for _, c in checks]),
     }
 
 
@@ -75,22 +124,24 @@ def _progress(done: int, total: int, start: float) -> None:
 
 
 def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = "ideal",
-             slowdown: float | None = None, progress: bool = False, throws: str = "human") -> dict:
-    """Run ``n`` random throws of distribution ``throws`` and return the report dict."""
+             slowdown: float | None = None, progress: bool = False, throws: str = "human",
+             crosscheck: bool = False) -> dict:
+    """Run ``n`` random throws of distribution ``throws`` and return the report dict
+    (with a ``crosscheck`` block when ``crosscheck``: MuJoCo replays every episode)."""
     jobs = jobs or os.cpu_count() or 1
     seeds = list(range(seed, seed + n))
     start = time.perf_counter()
     results = []
     # spawn, not fork: the compiled planner runs its own threads, which a fork would not carry
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, initializer=_init, initargs=(robot, slowdown, throws),
+    with ProcessPoolExecutor(max_workers=jobs, initializer=_init, initargs=(robot, slowdown, throws, crosscheck),
                              mp_context=context) as pool:
         for i, res in enumerate(pool.map(run_seed, seeds, chunksize=1), start=1):
             results.append(res)
             if progress:
                 _progress(i, n, start)
     counts = Counter(r["outcome"] for r in results)
-    return {
+    report = {
         "format_version": 1,
         "robot": robot, "throws": throws, "n": n, "first_seed": seed, "slowdown": slowdown,
         "counts": dict(sorted(counts.items())),
@@ -105,6 +156,9 @@ def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = 
                      for r in results if r["outcome"] != "caught"],
         "wall_s": time.perf_counter() - start,
     }
+    if crosscheck:
+        report["crosscheck"] = crosscheck_block(results)
+    return report
 
 
 def write_report(report: dict, out_dir: str | Path) -> Path:
@@ -144,4 +198,33 @@ def format_report(r: dict) -> str:
             lines.append(f"  seed {f['seed']:>5}  {f['outcome']:<12} {f['reason']}")
         if len(r["failures"]) > 40:
             lines.append(f"  ... and {len(r['failures']) - 40} more in report.json")
+    if r.get("crosscheck"):
+        lines += ["", *format_crosscheck_block(r["crosscheck"])]
     return "\n".join(lines)
+
+
+def _mm(value) -> str:
+    return "-" if value is None else f"{1e3 * value:.1f} mm"
+
+
+def _share(value) -> str:
+    return "-" if value is None else f"{100 * value:.1f} %"
+
+
+def format_crosscheck_block(c: dict) -> list[str]:
+    """Lines of the report's crosscheck block."""
+    ms = c["ms_per_episode"]
+    lines = [f"MuJoCo crosscheck: {_share(c['agreement'])} agree ({c['n']} episodes), "
+             f"{_share(c['agreement_caught'])} of the {c['n_caught']} caught"
+             + (f"; {ms['median']:.0f} ms per episode (median)" if ms else ""),
+             f"  {'program -> MuJoCo':<20}counts"]
+    for program, row in c["confusion"].items():
+        lines.append(f"  {program:<20}" + ", ".join(f"{k} {v}" for k, v in row.items()))
+    lines.append(f"  over the caught: ball penetration <= {_mm(c['caught_max_ball_penetration'])}, "
+                 f"self penetration <= {_mm(c['caught_max_self_penetration'])}, lowest robot "
+                 f"point {_mm(c['caught_min_robot_height'])}")
+    if c["max_first_contact_dt"] is not None:
+        lines.append(f"  first contact times differ by <= {1e3 * c['max_first_contact_dt']:.0f} ms")
+    for d in c["disagree"][:40]:
+        lines.append(f"  seed {d['seed']:>5}  {d['program']:<10} -> {d['mujoco']:<10} {d['reason']}")
+    return lines

@@ -47,3 +47,32 @@ def format_summary(s: dict, out: Path | None = None) -> str:
     if out is not None:
         lines.append(f"files       {out}/")
     return "\n".join(lines)
+
+
+def _t(value) -> str:
+    return "-" if value is None else f"{value:.3f} s"
+
+
+def format_crosscheck(r: dict) -> str:
+    """The program's outcome next to MuJoCo's (a ``CrosscheckResult.as_dict()``)."""
+    def count(v) -> str:
+        return "-" if v is None else str(v)
+
+    rows = [("outcome", r["program_outcome"], r["outcome"]),
+            ("first contact", _t(r["program_first_contact_t"]), _t(r["first_contact_t"])),
+            ("contacts", count(r["program_contacts"]), count(r["contacts"])),
+            ("bounces", count(r["program_bounces"]), count(r["bounces"]))]
+    lines = [f"{'':<16}{'program':<14}MuJoCo"]
+    lines += [f"{name:<16}{a:<14}{b}" for name, a, b in rows]
+    if r["reason"]:
+        lines.append(f"MuJoCo reason   {r['reason']}")
+    body = f" ({r['penetration_body']})" if r["penetration_body"] else ""
+    pair = f" ({' / '.join(r['self_pair'])})" if r["max_self_penetration"] > 0 else ""
+    lines.append(f"penetration     ball into robot {1e3 * r['max_ball_penetration']:.1f} mm{body}, "
+                 f"robot self {1e3 * r['max_self_penetration']:.1f} mm{pair}")
+    lines.append(f"lowest point    {1e3 * r['min_robot_height']:.1f} mm above the floor "
+                 f"({r['lowest_body']})")
+    cls = f"{r['program_class']} / {r['mujoco_class']}"
+    lines.append(f"{'AGREE' if r['agrees'] else 'DISAGREE'}           {cls}   "
+                 f"({1e3 * r['wall_s']:.0f} ms)")
+    return "\n".join(lines)
