@@ -42,7 +42,7 @@ import numpy as np
 from paddlecatch.ball.params import PhysicsConfig
 from paddlecatch.exceptions import ConfigError, RecordingError
 from paddlecatch.mujoco_world import MujocoWorld, import_mujoco, world_for
-from paddlecatch.outcome import MAX_SEPARATION, MIN_RECORD_AFTER_STOP, REST_SPEED, contact_runs
+from paddlecatch.outcome import MIN_RECORD_AFTER_STOP, REST_SPEED, contact_runs
 from paddlecatch.robot.paddle import PaddleGeometry
 
 CREEP_WINDOW = 0.2  # s: the end window in which the ball must not accelerate along the face
@@ -51,7 +51,7 @@ REST_WINDOW = 0.05  # s: the end speed is the mean relative velocity over this w
 CREEP_ACCELERATION = 0.02  # m/s^2
 SELF_DISTANCE_MAX = 0.05  # m: self distances are measured up to this (closer pairs only)
 DISC_DISTANCE_MAX = 0.01  # m: the ball-disc gap is measured up to this (+inf beyond)
-NOT_CAUGHT = ("dropped", "missed", "unreachable", "infeasible")
+NOT_CAUGHT = ("dropped", "missed", "unreachable", "infeasible")  # one agreement class
 AUTO = "auto"
 
 
@@ -273,7 +273,7 @@ def _segments(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
 
 
-def _impacts(trace: Trace, touching: np.ndarray, normals: np.ndarray, velocity: np.ndarray,
+def _impacts(touching: np.ndarray, normals: np.ndarray, velocity: np.ndarray,
              threshold: float) -> int:
     """Touch runs whose first row approaches faster than ``threshold`` [m/s]."""
     count = 0
@@ -317,8 +317,8 @@ def classify_trace(trace: Trace, physics: PhysicsConfig, after: str,
     floor = trace.floor_dist <= 0.0
     details = {
         "contacts": 0,
-        "bounces": _impacts(trace, touching, trace.disc_normal, trace.v_rel, physics.stickiness),
-        "ground_bounces": _impacts(trace, floor, np.tile([0.0, 0.0, 1.0], (len(t), 1)),
+        "bounces": _impacts(touching, trace.disc_normal, trace.v_rel, physics.stickiness),
+        "ground_bounces": _impacts(floor, np.tile([0.0, 0.0, 1.0], (len(t), 1)),
                                    trace.v_ball, physics.rest_speed),
     }
     first = _first(np.flatnonzero(touching))

@@ -24,34 +24,43 @@ poses (:mod:`paddlecatch.crosscheck`).
 **Contact parameters** (each surface has ``priority`` 1, so its own values,
 not a mix with the ball's, define the contact):
 
-* normal: a spring-damper in MuJoCo's direct form ``solref = (-K, -B)``, with
-  ``K = CONTACT_STIFFNESS`` = 400^2 s^-2 (a ~8 ms contact, 6 ticks at 1 ms;
-  stiffer contacts leave too few ticks per impact and their restitution then
-  scatters with the phase at which the ball enters), and ``B`` calibrated per
-  restitution by bisection on drop tests of the same sphere on a plane in
-  MuJoCo (:func:`contact_damping`, at ``CALIBRATION_SPEED`` 2 m/s, averaged
-  over the entry phase). ``solimp = CONTACT_IMPEDANCE`` = (0, 0.99, 5 mm, 0.5,
-  1): the impedance ramps from 0 to 0.99 over the first 5 mm of penetration,
-  which removes most of the entry-phase scatter (+-0.01 instead of +-0.03).
-  Restitutions measured in the full model (``tests/test_crosscheck.py``):
-  floor 0.745 (ITF), paddle face and links 0.70, within 0.03 for impacts of
-  1-7 m/s; slower impacts rebound less (0.69 at 0.3 m/s for e = 0.745).
+* normal: a spring-damper in MuJoCo's direct form ``solref = (-K, -B)`` with
+  ``K = CONTACT_STIFFNESS`` = 500^2 s^-2 (a contact of ~8 ms, 8 ticks at 1 ms:
+  stiffer contacts leave too few ticks per impact and their restitution
+  scatters with the phase of the tick at which the ball enters) and ``B``
+  calibrated for each restitution by bisection on drops of the same sphere on
+  a plane in MuJoCo (:func:`contact_damping`, gravity off, 2 m/s, averaged over
+  the entry phase): B = 171 s^-1 for e = 0.7, 140 s^-1 for e = 0.745.
+  ``solimp = CONTACT_IMPEDANCE`` = (0, 0.99, 10 mm, 0.5, 1): the impedance
+  ramps linearly from 0 to 0.99 over the first 10 mm of penetration, a soft
+  onset that takes out the entry-phase scatter (+-0.002 up to 2 m/s instead of
+  +-0.03 with a constant impedance).
+* measured in the full model (``tests/test_crosscheck.py``), with gravity:
+  floor 0.742 / 0.756 / 0.743 for drops of 0.3 / 1 / 2.54 m (ITF 0.745); paddle
+  face 0.689 / 0.698 / 0.701 for drops of 0.1 / 0.3 / 0.6 m (0.7); panda_link3
+  hit sideways at 1-5 m/s 0.69-0.71 along the mean contact normal (0.7).
+  Gravity during the contact takes ~0.02 off impacts at 1 m/s and less; above
+  4 m/s the value drifts by up to 0.035 with the entry phase.
 * friction: paddle face ``paddle.friction`` (0: ``condim`` 1, frictionless),
-  floor ``ground_friction`` 0.6, every other robot geom ``robot_friction`` 0.4;
+  floor ``ground_friction`` 0.6, every other robot geom ``robot_friction`` 0.4,
   ``condim`` 3 (sliding only), elliptic cones.
-* ``margin`` 0 (MuJoCo 4 adds the two geoms' margins and no longer subtracts
+* ``margin`` 0 (MuJoCo 4 adds the two geoms' margins and does not subtract
   ``gap``, so a margin would make contacts act before touching): contacts act
   from dist = 0; the replay measures the ball-disc gap itself
   (``mj_geomDistance``) to mark the recording's ``contact`` (gap <= 0.5 mm).
 
-Limits: contacts are soft, the ball sinks into a surface by about v / 400 s^-1
-at impact (5 mm at 2 m/s, 17 mm at 7 m/s) and ~0.5 mm at rest; there is no
-stickiness threshold (a 0.1 m/s impact rebounds at ~0.07 m/s where the
-simple engine absorbs it; such rebounds rise < 0.3 mm and die out in a few
-ms); no rolling friction (neither engine has one) and friction is itself soft
-(slow creep instead of static sticking); meshes collide as their convex hulls
-(the Panda's collision STLs are convex already); the paddle is a cylinder
-whose rim is sharp, as in the simple engine.
+Limits: contacts are soft. The ball sinks into a surface by ~6 / 9 mm at
+impacts of 2 / 3.5 m/s, and rests ~1.5 mm deep, vibrating there at ~1 cm/s
+(12.6 ms period, weakly damped at the low impedance of a shallow contact), so
+rest is judged on the relative velocity averaged over 50 ms. No stickiness
+threshold: a 0.1 m/s impact rebounds at ~0.07 m/s where the simple engine
+absorbs it. No rolling friction (neither engine has one), and friction is
+itself soft (slow creep rather than static sticking). Meshes collide as their
+convex hulls (the Panda's collision STLs are convex already), and the normal
+turns across their facets during a contact. The paddle is a cylinder with a
+sharp rim, as in the simple engine. The replay is open loop: the program's
+controller corrected its own engine's ball, not MuJoCo's, so a small
+difference in how the ball slides on the frictionless face is never corrected.
 """
 
 from __future__ import annotations
@@ -268,7 +277,7 @@ def _impose_arm(model) -> None:
 
 def _hull_points(model, g: int) -> np.ndarray:
     """Points in geom g's frame whose lowest is the geom's lowest point."""
-    import mujoco
+    mujoco = import_mujoco()
 
     size = model.geom_size[g]
     kind = model.geom_type[g]
