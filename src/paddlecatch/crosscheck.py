@@ -49,7 +49,7 @@ CREEP_WINDOW = 0.2  # s: the end window in which the ball must not accelerate al
 REST_WINDOW = 0.05  # s: the end speed is the mean relative velocity over this window (four
 # periods of the soft contact's 12.6 ms vibration, which a resting ball keeps at ~1 cm/s)
 CREEP_ACCELERATION = 0.02  # m/s^2
-SELF_DISTANCE_MAX = 0.05  # m: self distances are measured up to this (closer pairs only)
+SELF_DISTANCE_MAX = 0.005  # m: self distances are measured up to this (closer pairs only)
 DISC_DISTANCE_MAX = 0.01  # m: the ball-disc gap is measured up to this (+inf beyond)
 NOT_CAUGHT = ("dropped", "missed", "unreachable", "infeasible")  # one agreement class
 AUTO = "auto"
@@ -213,7 +213,7 @@ class CrosscheckResult:
         max_ball_penetration: deepest ball penetration into a robot geom [m];
             penetration_body: which.
         max_self_penetration: deepest overlap of non-adjacent robot geoms [m];
-            self_pair: their bodies; min_self_distance: [m] (capped at 5 cm).
+            self_pair: their bodies; min_self_distance: [m] (capped at 5 mm).
         min_robot_height: lowest point of the moving robot geoms [m]; lowest_body.
         end_speed: ball speed relative to the paddle at the end [m/s];
             end_acceleration: its tangential relative acceleration over the
