@@ -69,7 +69,7 @@ def test_paddle_face_restitution(world, height):
     trace = replay(world, t, q, dq, p0, np.zeros(3), np.zeros(3))
     e = np.sqrt((rebound_apex(trace.p_ball[:, 2]) - top - R) / height)
     assert e == pytest.approx(PADDLE.restitution, abs=E_TOL)
-    assert 0.0 < trace.max_penetration[0] < 0.015 and trace.max_penetration[1] == "paddle_tip"
+    assert trace.max_penetration[0] == 0.0  # the paddle's own soft contact is not counted
 
 
 @pytest.mark.parametrize("speed", [1.0, 3.0])
@@ -141,7 +141,7 @@ def test_drop_down_demo_is_caught_in_mujoco(drop_down):
     assert abs(r.first_contact_dt) <= 0.003
     assert r.contacts == 1 and r.bounces == 0 and r.touched == ()
     assert r.max_flight_deviation < 1e-9  # the same flight up to the first contact
-    assert 0.0 < r.max_ball_penetration < 0.01
+    assert r.max_ball_penetration == 0.0  # it touched only the paddle (whose soft contact is not counted)
     assert r.end_speed < 0.02 and r.min_robot_height > 0.0
 
 

@@ -42,13 +42,18 @@ import numpy as np
 from paddlecatch.ball.params import PhysicsConfig
 from paddlecatch.exceptions import ConfigError, RecordingError
 from paddlecatch.mujoco_world import MujocoWorld, import_mujoco, world_for
-from paddlecatch.outcome import MIN_RECORD_AFTER_STOP, REST_SPEED, contact_runs
+from paddlecatch.outcome import (
+    CREEP_ACCEL,
+    CREEP_WINDOW,
+    MIN_RECORD_AFTER_STOP,
+    REST_SPEED,
+    contact_runs,
+)
 from paddlecatch.robot.paddle import PaddleGeometry
 
-CREEP_WINDOW = 0.2  # s: the end window in which the ball must not accelerate along the face
 REST_WINDOW = 0.05  # s: the end speed is the mean relative velocity over this window (four
 # periods of the soft contact's 12.6 ms vibration, which a resting ball keeps at ~1 cm/s)
-CREEP_ACCELERATION = 0.02  # m/s^2
+CREEP_ACCELERATION = CREEP_ACCEL  # m/s^2 over the last CREEP_WINDOW: the program's rule
 SELF_DISTANCE_MAX = 0.005  # m: self distances are measured up to this (closer pairs only)
 DISC_DISTANCE_MAX = 0.01  # m: the ball-disc gap is measured up to this (+inf beyond)
 NOT_CAUGHT = ("dropped", "missed", "unreachable", "infeasible")  # one agreement class
@@ -74,7 +79,8 @@ class Trace(NamedTuple):
         floor_dist: (N,) signed ball-floor distance when touching, +inf otherwise [m].
         touches: ((row, body, dist), ...) every ball contact with a robot geom
             other than the disc with dist <= 0 [m].
-        max_penetration: deepest ball penetration into a robot geom [m] (>= 0)
+        max_penetration: deepest ball penetration into a robot geom other than the
+            paddle disc [m] (>= 0)
             and the body it was in (or "").
     """
 
@@ -131,7 +137,7 @@ def replay(world: MujocoWorld, t: np.ndarray, q: np.ndarray, dq: np.ndarray,
             if other == floor:
                 floor_dist[k] = min(floor_dist[k], dist)
                 continue
-            if -dist > worst[0]:
+            if other != disc and -dist > worst[0]:  # the paddle's own soft contact is no fault
                 worst = (-dist, world.geom_body[other])
             if other == disc:
                 normal = d.contact.frame[i, :3]
@@ -210,7 +216,8 @@ class CrosscheckResult:
         bounces: disc impacts faster than ``stickiness``; ground_bounces: floor
             impacts faster than ``rest_speed``.
         touched: robot bodies other than the disc the ball touched, in order.
-        max_ball_penetration: deepest ball penetration into a robot geom [m];
+        max_ball_penetration: deepest ball penetration into a robot geom other than
+            the paddle disc (its soft contact sinks a few mm by design) [m];
             penetration_body: which.
         max_self_penetration: deepest overlap of non-adjacent robot geoms [m];
             self_pair: their bodies; min_self_distance: [m] (capped at 5 mm).
