@@ -158,6 +158,21 @@ def capsule_around_line(points: np.ndarray, c: np.ndarray, u: np.ndarray) -> Cap
     return Capsule(a, b, float(np.max(point_segment_distances(points, a, b))))
 
 
+def box_corners(half_extents: np.ndarray) -> np.ndarray:
+    """(8, 3) corners of a box centred at the origin with the given half sides [m]."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    return signs * np.asarray(half_extents, dtype=float)
+
+
+def box_capsule(half_extents: np.ndarray) -> Capsule:
+    """Smallest capsule around a box centred at the origin, its axis on the box's
+    longest side (by symmetry the optimum; checked against :func:`fit_capsule`)."""
+    half = np.asarray(half_extents, dtype=float)
+    axis = np.zeros(3)
+    axis[int(np.argmax(half))] = 1.0
+    return capsule_around_line(box_corners(half), np.zeros(3), axis)
+
+
 def principal_axes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centroid (3,) [m] and principal axes (3, 3) (rows, largest spread first)."""
     centre = points.mean(axis=0)
@@ -222,3 +237,50 @@ def clip_hull(points: np.ndarray, normal: np.ndarray, offset: float) -> tuple[np
     below = np.vstack([vertices[side <= 0.0], cross_arr])
     above = np.vstack([vertices[side >= 0.0], cross_arr])
     return below, above
+
+
+def capsule_surface_points(cap: Capsule, n_around: int = 48, n_along: int = 16) -> np.ndarray:
+    """(M, 3) points spread over the capsule's surface [m]: rings on the cylinder
+    and on the two hemispherical caps (for tightness measures)."""
+    axis = cap.b_F - cap.a_F
+    length = float(np.linalg.norm(axis))
+    u = axis / length if length > 0.0 else np.array([0.0, 0.0, 1.0])
+    e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    phi = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False)
+    ring = np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2
+    out = [cap.a_F + s * axis + cap.radius * ring for s in np.linspace(0.0, 1.0, n_along)]
+    for end, sign in ((cap.a_F, -1.0), (cap.b_F, 1.0)):
+        for theta in np.linspace(0.0, 0.5 * np.pi, n_along // 2 + 1)[1:]:
+            out.append(end + cap.radius * (np.cos(theta) * ring + sign * np.sin(theta) * u))
+    return np.vstack(out)
+
+
+def distance_to_hull(points: np.ndarray, hull_points: np.ndarray) -> np.ndarray:
+    """(M,) distance [m] of points (M, 3) from the convex hull of hull_points (N, 3);
+    0 inside. Exact: the nearest of the hull's triangles (face or edge)."""
+    hull = ConvexHull(hull_points)
+    inside = np.all(points @ hull.equations[:, :3].T + hull.equations[:, 3] <= 1e-12, axis=1)
+    tri = hull_points[hull.simplices]  # (T, 3, 3)
+    v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    n = np.cross(e1, e2)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    rel = points[:, None, :] - v0[None]  # (M, T, 3)
+    h = np.einsum("mtk,tk->mt", rel, n)
+    proj = rel - h[..., None] * n[None]
+    # barycentric coordinates of the projection in the triangle
+    d00, d01, d11 = np.sum(e1 * e1, 1), np.sum(e1 * e2, 1), np.sum(e2 * e2, 1)
+    p1, p2 = np.einsum("mtk,tk->mt", proj, e1), np.einsum("mtk,tk->mt", proj, e2)
+    det = d00 * d11 - d01 * d01
+    beta = (d11 * p1 - d01 * p2) / det
+    gamma = (d00 * p2 - d01 * p1) / det
+    in_face = (beta >= 0.0) & (gamma >= 0.0) & (beta + gamma <= 1.0)
+    best = np.where(in_face, np.abs(h), np.inf)
+    corners = [tri[:, 0], tri[:, 1], tri[:, 2]]
+    for i in range(3):
+        a, b = corners[i][None], corners[(i + 1) % 3][None]
+        ab = b - a
+        t = np.clip(np.sum((points[:, None] - a) * ab, -1) / np.sum(ab * ab, -1), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=-1))
+    return np.where(inside, 0.0, best.min(axis=1))

@@ -26,7 +26,7 @@ import pinocchio as pin
 
 from paddlecatch.robot.capsule_fit import (
     Capsule,
-    capsule_around_line,
+    box_corners,
     clip_hull,
     fit_capsule,
     principal_axes,
@@ -71,12 +71,6 @@ def collision_geometry(robot: RobotModel) -> pin.GeometryModel:
     )
 
 
-def box_corners(half_extents: np.ndarray) -> np.ndarray:
-    """(8, 3) corners of a box centred at the origin with the given half sides [m]."""
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
-    return signs * np.asarray(half_extents, dtype=float)
-
-
 def object_points(obj: pin.GeometryObject) -> np.ndarray:
     """(N, 3) vertices (mesh) or corners (box) of a geometry object in its own frame [m]."""
     geometry = obj.geometry
@@ -99,15 +93,6 @@ def link_points(robot: RobotModel, geom: pin.GeometryModel, link: str) -> np.nda
     if not out:
         raise ValueError(f"link {link!r} has no collision geometry")
     return np.vstack(out)
-
-
-def box_capsule(half_extents: np.ndarray) -> Capsule:
-    """Smallest capsule around a box centred at the origin, its axis on the box's
-    longest side (by symmetry the optimum; checked against :func:`fit_capsule`)."""
-    half = np.asarray(half_extents, dtype=float)
-    axis = np.zeros(3)
-    axis[int(np.argmax(half))] = 1.0
-    return capsule_around_line(box_corners(half), np.zeros(3), axis)
 
 
 def search_split(points: np.ndarray, offsets: int = 15) -> tuple[np.ndarray, float]:
