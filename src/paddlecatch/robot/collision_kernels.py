@@ -208,11 +208,23 @@ def pair_clearances_into(a_world, b_world, radius, pairs, p_disc, R_disc, disc_r
 def self_collision_clearance(a_world, b_world, radius, pairs, p_disc, R_disc, disc_radius,
                              disc_thickness):
     """(smallest clearance [m] over the pairs (P, 2), the row of that pair); the
-    robot is free of self-collision when the clearance is positive."""
+    robot is free of self-collision when the clearance is positive.
+
+    A disc pair whose lower bound (segment to disc centre, less the disc's
+    bounding radius and the capsule's) cannot beat the smallest clearance so
+    far skips the exact search: the result is the same, faster."""
+    C = radius.shape[0]
+    bound = np.sqrt(disc_radius * disc_radius + 0.25 * disc_thickness * disc_thickness)
     worst, row = np.inf, -1
     for k in range(pairs.shape[0]):
-        c = pair_clearance(pairs[k, 0], pairs[k, 1], a_world, b_world, radius, p_disc, R_disc,
-                           disc_radius, disc_thickness)
+        i, j = pairs[k, 0], pairs[k, 1]
+        if i == C or j == C:
+            m = j if i == C else i
+            _, d_centre = point_segment_closest(p_disc, a_world[m], b_world[m])
+            if d_centre - bound - radius[m] >= worst:
+                continue
+        c = pair_clearance(i, j, a_world, b_world, radius, p_disc, R_disc, disc_radius,
+                           disc_thickness)
         if c < worst:
             worst, row = c, k
     return worst, row
