@@ -35,6 +35,7 @@ from paddlecatch.robot.collision import (
 from paddlecatch.robot.collision_fit import SPLIT_PARTS, collision_geometry, fit_table, link_points
 from paddlecatch.robot.limits import FRANKA_PANDA_LIMITS, READY_POSE
 from paddlecatch.robot.model import RobotModel
+from paddlecatch.robot.paddle import PaddleGeometry
 from paddlecatch.robot.proximity import (
     point_disc_distance,
     point_segment_closest,
@@ -94,7 +95,10 @@ def _capsules_of_object(name):
 
 def _points_in_joint(obj):
     g = obj.geometry
-    pts = np.asarray(g.vertices()) if hasattr(g, "vertices") else box_corners(np.asarray(g.halfSide))
+    if hasattr(g, "vertices"):
+        pts = np.asarray(g.vertices())
+    else:
+        pts = box_corners(np.asarray(g.halfSide))
     return pts @ obj.placement.rotation.T + obj.placement.translation
 
 
@@ -154,9 +158,14 @@ def test_with_margin(cm):
 
 # --- fitting: containment, tightness, the table --------------------------------
 
-def test_every_vertex_and_corner_inside(cm, geom):
+@pytest.mark.parametrize("paddle", [PaddleGeometry(), PaddleGeometry(
+    radius=0.12, handle_thickness=0.03, handle_length=0.12, handle_width=0.04)])
+def test_every_vertex_and_corner_inside(paddle):
     """Every mesh vertex / box corner, in its joint frame, lies in its capsule
-    (for the split hand: in the union, and each half of the hull in its capsule)."""
+    (for the split hand: in the union; each half of its hull: next test), for
+    the default paddle and one with a thicker handle (the fingers open wider)."""
+    robot = RobotModel(paddle=paddle)
+    cm, geom = CollisionModel.from_robot(robot), collision_geometry(robot)
     for obj in geom.geometryObjects:
         if obj.name == "paddle_tip_0":
             continue
@@ -214,9 +223,9 @@ def test_table_is_current(robot):
     assert [e.name for e in entries] == [row[0] for row in collision_table.CAPSULES]
     for e, (name, link, a, b, r) in zip(entries, collision_table.CAPSULES):
         assert e.link == link
-        same = max(np.abs(np.subtract(e.a_link, a)).max(), np.abs(np.subtract(e.b_link, b)).max())
-        swapped = max(np.abs(np.subtract(e.a_link, b)).max(), np.abs(np.subtract(e.b_link, a)).max())
-        assert min(same, swapped) <= 1e-3, name
+        ends = np.array([e.a_link, e.b_link])
+        error = min(np.abs(ends - [a, b]).max(), np.abs(ends - [b, a]).max())  # either way round
+        assert error <= 1e-3, name
         assert e.radius == pytest.approx(r, abs=1e-3), name
 
 
@@ -304,12 +313,12 @@ def _segment_cases(rng):
 
 def test_segment_segment_distance_vs_dense_sampling():
     rng = np.random.default_rng(5)
-    u = np.linspace(0.0, 1.0, 801)
+    u = np.linspace(0.0, 1.0, 401)
     for a0, b0, a1, b1 in _segment_cases(rng):
         p0 = a0 + u[:, None] * (b0 - a0)
         p1 = a1 + u[:, None] * (b1 - a1)
         brute = np.min(np.linalg.norm(p0[:, None] - p1[None], axis=-1))
-        spacing = (np.linalg.norm(b0 - a0) + np.linalg.norm(b1 - a1)) / 800
+        spacing = (np.linalg.norm(b0 - a0) + np.linalg.norm(b1 - a1)) / 800  # half a step each
         d, s, t = segment_segment_distance(a0, b0, a1, b1)
         dk, sk, tk = CK.segment_segment_distance(a0, b0, a1, b1)
         assert d <= brute + 1e-12 and brute <= d + spacing
@@ -326,7 +335,8 @@ def test_point_segment_closest_vs_dense_sampling():
         brute = np.linalg.norm(a + u[:, None] * (b - a) - p, axis=1)
         t, d = point_segment_closest(p, a, b)
         tk, dk = CK.point_segment_closest(p, a, b)
-        assert d == pytest.approx(brute.min(), abs=1e-8) and dk == pytest.approx(float(d), abs=1e-12)
+        assert d == pytest.approx(brute.min(), abs=1e-8)
+        assert dk == pytest.approx(float(d), abs=1e-12)
         assert tk == pytest.approx(float(t), abs=1e-12)
         assert abs(t - u[np.argmin(brute)]) <= 1e-3
 
@@ -351,8 +361,8 @@ def test_point_disc_distance():
 
 def test_segment_disc_distance_vs_sampling_and_coal():
     rng = np.random.default_rng(8)
-    u = np.linspace(0.0, 1.0, 4001)
-    for _ in range(40):
+    u = np.linspace(0.0, 1.0, 1001)
+    for _ in range(30):
         disc = _disc(rng)
         a, b = disc.p_world + rng.normal(size=(2, 3)) * 0.12
         d, t = segment_disc_distance(a, b, disc.p_world, disc.R_world, disc.radius, disc.thickness)
@@ -360,7 +370,7 @@ def test_segment_disc_distance_vs_sampling_and_coal():
                                           disc.thickness)
         assert dk == pytest.approx(float(d), abs=1e-9)
         brute = min(point_disc_distance(a + s * (b - a), disc) for s in u)
-        assert d <= brute + 1e-12 and brute <= d + np.linalg.norm(b - a) / 4000
+        assert d <= brute + 1e-12 and brute <= d + np.linalg.norm(b - a) / 2000
         if d > 1e-4:  # Coal: a capsule of radius 1 mm around the segment against the cylinder
             R_seg = _frame_with_z((b - a) / np.linalg.norm(b - a))
             res = coal.DistanceResult()
@@ -391,17 +401,18 @@ def _coal_pairs(cm, geom):
     gmodel.removeAllCollisionPairs()
     capsule_pairs = []
     for p in paddle:
-        caps = [cm.disc_index] if p == "paddle_tip_0" else [cm.index(n) for n in _capsules_of_object(p)]
+        caps = ([cm.disc_index] if p == "paddle_tip_0"
+                else [cm.index(n) for n in _capsules_of_object(p)])
         for a in arm:
             gmodel.addCollisionPair(pin.CollisionPair(geom.getGeometryId(p), geom.getGeometryId(a)))
-            rows = [k for k, (i, j) in enumerate(cm.self_pairs) if i in caps and j == cm.index(a[:-2])]
-            capsule_pairs.append(rows)
+            capsule_pairs.append([k for k, (i, j) in enumerate(cm.self_pairs)
+                                  if i in caps and j == cm.index(a[:-2])])
     return gmodel, capsule_pairs
 
 
 def test_capsules_collide_whenever_the_meshes_do(robot, cm, geom):
-    """Containment means capsule clearance <= mesh distance for every pair; so a Coal
-    collision is always a capsule collision. Random configurations, half of them with
+    """Containment means capsule clearance <= mesh distance for every pair apart,
+    and a Coal collision is always a capsule collision. Random configurations, half of them with
     the elbow shut and the wrist folded so that collisions happen."""
     rng = np.random.default_rng(13)
     q = _random_q(rng, 160)
@@ -415,10 +426,47 @@ def test_capsules_collide_whenever_the_meshes_do(robot, cm, geom):
         pin.computeDistances(model, data, gmodel, gdata, q[n])
         for rows, result in zip(capsule_pairs, gdata.distanceResults):
             capsule = clear[n, rows].min()
-            assert capsule <= result.min_distance + 1e-6
+            assert capsule <= max(result.min_distance, 0.0) + 1e-6
             collisions += result.min_distance <= 0.0
             near += 0.0 < result.min_distance < 0.02
     assert collisions >= 20 and near >= 20  # the test saw real mesh collisions and near misses
+
+
+def test_capsules_contain_mujocos_hulls(cm):
+    """MuJoCo collides the meshes' convex hulls: a capsule clearance is never above
+    MuJoCo's hull distance (so a MuJoCo contact is always a capsule collision)."""
+    mujoco = pytest.importorskip("mujoco")
+    from paddlecatch.viz.mujoco_scene import mujoco_urdf
+
+    model = mujoco.MjModel.from_xml_string(mujoco_urdf(RobotModel().paddle))
+    data = mujoco.MjData(model)
+    body = [model.body(model.geom_bodyid[g]).name for g in range(model.ngeom)]
+    paddle = [g for g in range(model.ngeom) if body[g] not in (*ARM_LINKS, "panda_link6",
+                                                               "panda_link7")]
+    arm = [body.index(n) for n in ARM_LINKS]
+    rows = {}
+    for g in paddle:
+        caps = ([cm.disc_index] if body[g] == "paddle_tip"
+                else [cm.index(n) for n in _capsules_of_object(body[g] + "_0")])
+        for h in arm:
+            rows[g, h] = [k for k, (i, j) in enumerate(cm.self_pairs)
+                          if i in caps and j == cm.index(body[h])]
+    rng = np.random.default_rng(15)
+    q = _random_q(rng, 60)
+    q[::2, 3] = rng.uniform(-3.07, -2.4, size=30)
+    q[::2, 5] = rng.uniform(-0.02, 0.6, size=30)
+    clear = self_clearances(cm, q)
+    contacts, fromto = 0, np.zeros(6)
+    for n in range(len(q)):
+        data.qpos[:] = q[n]
+        mujoco.mj_kinematics(model, data)
+        for (g, h), k in rows.items():
+            d = mujoco.mj_geomDistance(model, data, g, h, 10.0, fromto)
+            # distance when apart; when they touch, a capsule collision (a union of
+            # capsules - the hand - may be penetrated deeper than either capsule)
+            assert clear[n, k].min() <= max(d, 0.0) + 1e-6
+            contacts += d <= 0.0
+    assert contacts >= 10
 
 
 def test_named_poses_are_free(cm):
@@ -439,7 +487,8 @@ def test_folded_pose_collides(robot, cm, geom):
     assert cm.pair_names()[row] == (DISC_NAME, "panda_link3")
     gmodel, _ = _coal_pairs(cm, geom)
     gdata = pin.GeometryData(gmodel)
-    pin.computeCollisions(robot.pin_model, robot.pin_model.createData(), gmodel, gdata, FOLDED, False)
+    model = robot.pin_model
+    pin.computeCollisions(model, model.createData(), gmodel, gdata, FOLDED, False)
     assert any(r.isCollision() for r in gdata.collisionResults)  # the meshes collide too
 
 

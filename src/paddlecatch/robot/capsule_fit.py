@@ -133,7 +133,8 @@ def _line_volume(points, c, u):
     return best_radius(s, d)[1]
 
 
-def _line(params: np.ndarray, centre: np.ndarray, basis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _line(params: np.ndarray, centre: np.ndarray, basis: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray]:
     """Axis point and unit direction from (tilt1, tilt2, offset1, offset2)."""
     u = basis[0] + params[0] * basis[1] + params[1] * basis[2]
     u = u / np.linalg.norm(u)
@@ -211,7 +212,8 @@ def fit_capsule(points: np.ndarray) -> Capsule:
     return best
 
 
-def clip_hull(points: np.ndarray, normal: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
+def clip_hull(points: np.ndarray, normal: np.ndarray, offset: float
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Vertices of the two halves of the convex hull of ``points`` cut by the
     plane ``normal . x = offset`` [m]: the hull vertices on each side plus the
     points where hull edges cross the plane (on both sides).

@@ -11,6 +11,22 @@ are indexed 0..C-1; index C in a pair stands for the paddle disc (a solid
 cylinder: radius, thickness, axis the disc frame's z). Arrays for the
 arguments come from :class:`paddlecatch.robot.collision.CollisionModel`
 (``kernel_args``), the scratch buffers from :func:`new_collision_work`.
+Distances are exact: segment-segment in closed form, segment-disc by
+golden-section search on a convex function (not a bound).
+
+Use in a rollout (C = ``len(cm.names)``)::
+
+    Rp, pp, frame, a_local, b_local, R7_disc, p7_disc = cm.kernel_args()
+    R_joint, p_joint = new_collision_work()
+    a, b = np.empty((C, 3)), np.empty((C, 3))
+    R_disc, p_disc = np.empty((3, 3)), np.empty(3)
+    # per tick, inside numba:
+    capsules_into(q, Rp, pp, frame, a_local, b_local, R7_disc, p7_disc,
+                  R_joint, p_joint, a, b, R_disc, p_disc)
+    clearance, row = self_collision_clearance(a, b, cm.radius, cm.self_pairs, p_disc,
+                                              R_disc, cm.disc_radius, cm.disc_thickness)
+    z_min, part = ground_clearance(a, b, cm.radius, cm.ground_parts, p_disc, R_disc,
+                                   cm.disc_radius, cm.disc_thickness)
 """
 
 from __future__ import annotations
@@ -23,6 +39,7 @@ JIT = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": True}
 GOLDEN_ITERATIONS = 64  #: as in :mod:`paddlecatch.robot.proximity`
 _EPS = 1e-300
 PARALLEL = 1e-12
+_BIG = 1e300  # "no pair yet": fastmath assumes no infinities, so not np.inf
 
 
 @njit(**JIT)
@@ -57,9 +74,10 @@ def capsules_into(q, Rp, pp, frame, a_local, b_local, R_frame7_disc, p_frame7_di
                                  + R_joint[i, r, 1] * pp[i, 1] + R_joint[i, r, 2] * pp[i, 2])
         cq, sq = np.cos(q[i]), np.sin(q[i])
         for r in range(3):
-            x = R_joint[i, r, 0] * Rp[i, 0, 0] + R_joint[i, r, 1] * Rp[i, 1, 0] + R_joint[i, r, 2] * Rp[i, 2, 0]
-            y = R_joint[i, r, 0] * Rp[i, 0, 1] + R_joint[i, r, 1] * Rp[i, 1, 1] + R_joint[i, r, 2] * Rp[i, 2, 1]
-            z = R_joint[i, r, 0] * Rp[i, 0, 2] + R_joint[i, r, 1] * Rp[i, 1, 2] + R_joint[i, r, 2] * Rp[i, 2, 2]
+            m0, m1, m2 = R_joint[i, r, 0], R_joint[i, r, 1], R_joint[i, r, 2]
+            x = m0 * Rp[i, 0, 0] + m1 * Rp[i, 1, 0] + m2 * Rp[i, 2, 0]
+            y = m0 * Rp[i, 0, 1] + m1 * Rp[i, 1, 1] + m2 * Rp[i, 2, 1]
+            z = m0 * Rp[i, 0, 2] + m1 * Rp[i, 1, 2] + m2 * Rp[i, 2, 2]
             # (R Rp) Rz(q_i): columns x' = c x + s y, y' = -s x + c y, z' = z
             R_joint[i + 1, r, 0] = cq * x + sq * y
             R_joint[i + 1, r, 1] = cq * y - sq * x
@@ -75,7 +93,8 @@ def capsules_into(q, Rp, pp, frame, a_local, b_local, R_frame7_disc, p_frame7_di
         p_disc[r] = (p_joint[7, r] + R_joint[7, r, 0] * p_frame7_disc[0]
                      + R_joint[7, r, 1] * p_frame7_disc[1] + R_joint[7, r, 2] * p_frame7_disc[2])
         for c in range(3):
-            R_disc[r, c] = (R_joint[7, r, 0] * R_frame7_disc[0, c] + R_joint[7, r, 1] * R_frame7_disc[1, c]
+            R_disc[r, c] = (R_joint[7, r, 0] * R_frame7_disc[0, c]
+                            + R_joint[7, r, 1] * R_frame7_disc[1, c]
                             + R_joint[7, r, 2] * R_frame7_disc[2, c])
 
 
@@ -161,14 +180,18 @@ def segment_disc_distance(a, b, p_disc, R_disc, radius, thickness):
     f1 = _disc_sd(a[0] + x1 * d0, a[1] + x1 * d1, a[2] + x1 * d2, p_disc, R_disc, radius, half)
     f2 = _disc_sd(a[0] + x2 * d0, a[1] + x2 * d1, a[2] + x2 * d2, p_disc, R_disc, radius, half)
     for _ in range(GOLDEN_ITERATIONS):
-        if f1 < f2:
+        left = f1 < f2  # the minimum lies in [lo, x2]: drop (x2, hi]
+        if left:
             hi, x2, f2 = x2, x1, f1
-            x1 = hi - g * (hi - lo)
-            f1 = _disc_sd(a[0] + x1 * d0, a[1] + x1 * d1, a[2] + x1 * d2, p_disc, R_disc, radius, half)
+            x = x1 = hi - g * (hi - lo)
         else:
             lo, x1, f1 = x1, x2, f2
-            x2 = lo + g * (hi - lo)
-            f2 = _disc_sd(a[0] + x2 * d0, a[1] + x2 * d1, a[2] + x2 * d2, p_disc, R_disc, radius, half)
+            x = x2 = lo + g * (hi - lo)
+        fx = _disc_sd(a[0] + x * d0, a[1] + x * d1, a[2] + x * d2, p_disc, R_disc, radius, half)
+        if left:
+            f1 = fx
+        else:
+            f2 = fx
     best, t = _disc_sd(a[0], a[1], a[2], p_disc, R_disc, radius, half), 0.0
     fb = _disc_sd(b[0], b[1], b[2], p_disc, R_disc, radius, half)
     if fb < best:
@@ -215,7 +238,7 @@ def self_collision_clearance(a_world, b_world, radius, pairs, p_disc, R_disc, di
     far skips the exact search: the result is the same, faster."""
     C = radius.shape[0]
     bound = np.sqrt(disc_radius * disc_radius + 0.25 * disc_thickness * disc_thickness)
-    worst, row = np.inf, -1
+    worst, row = _BIG, -1
     for k in range(pairs.shape[0]):
         i, j = pairs[k, 0], pairs[k, 1]
         if i == C or j == C:
