@@ -165,39 +165,63 @@ def test_septic_rows_match_numpy():
 
 def test_world_step_is_arm_kinematics_then_ball_step(system):
     """The fused step equals its parts: q + dq dt, the kinematics there, the paddle's
-    mean velocity over the step, and the ball's step against it (a ball resting on
-    the face, so the contact branch runs, and one in flight)."""
+    mean velocity over the step, the body's capsules there with their ends' mean
+    velocities and their links' angular velocities, and the ball's step against
+    both (a ball resting on the face, so the paddle branch runs; one touching
+    panda_link3, so the body branch runs; one in flight)."""
     from paddlecatch.ball.kernels import step_ball_fast
-    from paddlecatch.ball.physics import Disc
+    from paddlecatch.ball.physics import Body, ContactEvent, Disc
     from paddlecatch.ball.state import BallState
-    from paddlecatch.world_step import world_step
+    from paddlecatch.robot.collision import capsules_world, joint_frames
+    from paddlecatch.world_step import body_at, world_step
 
-    paddle, dt = system.robot.paddle, system.physics.dt
-    for trial in range(6):
+    paddle, dt, cm = system.robot.paddle, system.physics.dt, system.collision
+    link3 = cm.index("panda_link3")
+    for trial in range(9):
         q = system.q_start + RNG.normal(scale=0.3, size=7)
         dq = RNG.normal(scale=0.5, size=7)
         face = 1.0 if trial % 2 else -1.0
         arm = system.arm_at(q, face)
         n = arm.R_world_face[0, :, 2]
-        p_ball = arm.p_world_tip[0] + (system.standoff - 0.004 if trial < 3 else 0.2) * n
-        ball = BallState(p_ball, RNG.normal(scale=0.3, size=3), RNG.normal(scale=2.0, size=3))
-        got = world_step(system, q, dq, face, arm, ball)
         q1 = q + dt * dq
+        a1, b1 = (x[0] for x in capsules_world(cm, q1[None]))
+        if trial < 3:
+            p_ball = arm.p_world_tip[0] + (system.standoff - 0.004) * n
+        elif trial < 6:  # touching link3's capsule from the side, just inside it
+            mid = 0.5 * (a1[link3] + b1[link3])
+            side = np.cross(b1[link3] - a1[link3], [0.0, 0.0, 1.0])
+            side /= np.linalg.norm(side)
+            p_ball = mid + side * (cm.radius[link3] + system.physics.ball_radius - 0.002)
+        else:
+            p_ball = arm.p_world_tip[0] + 0.2 * n
+        ball = BallState(p_ball, RNG.normal(scale=0.3, size=3), RNG.normal(scale=2.0, size=3))
+        got = world_step(system, q, dq, face, arm, ball, body_at(system, q))
         want_arm = system.arm_at(q1, face)
         v_tip = (want_arm.p_world_tip[0] - arm.p_world_tip[0]) / dt
         w_tip = want_arm.J_world_tip[0, 3:] @ dq
         disc = Disc(want_arm.p_world_tip[0], want_arm.R_world_face[0], v_tip, w_tip,
                     paddle.radius, paddle.thickness, paddle.restitution, paddle.friction)
-        want = step_ball_fast(ball, disc, system.physics)
+        a0, b0 = (x[0] for x in capsules_world(cm, q[None]))
+        R_joint = joint_frames(cm, q1[None])[0][0]  # (8, 3, 3), frame 0 the world
+        w_frame = np.vstack([np.zeros(3), np.cumsum(R_joint[1:, :, 2] * dq[:, None], axis=0)])
+        body = Body(a1, b1, cm.radius, (a1 - a0) / dt, (b1 - b0) / dt, w_frame[cm.frame],
+                    system.physics.robot_restitution, system.physics.robot_friction)
+        want = step_ball_fast(ball, disc, system.physics, body)
         np.testing.assert_allclose(got.q, q1, rtol=0, atol=1e-15)
         for a, b in zip(got.arm, want_arm):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+        for a, b in zip(got.body, (a1, b1)):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
         np.testing.assert_allclose(got.v_tip, v_tip, rtol=0, atol=1e-9)
         np.testing.assert_allclose(got.w_tip, w_tip, rtol=0, atol=1e-12)
         assert got.ball.paddle_event == want.paddle_event
         assert got.ball.ground_event == want.ground_event
-        for a, b in zip(got.ball.state + (got.ball.paddle_gap_raw, got.ball.u_paddle),
-                        want.state + (want.paddle_gap_raw, want.u_paddle)):
+        assert (got.ball.body_event, got.ball.body_part) == (want.body_event, want.body_part)
+        for a, b in zip(got.ball.state + (got.ball.paddle_gap_raw, got.ball.u_paddle,
+                                          got.ball.body_gap_raw),
+                        want.state + (want.paddle_gap_raw, want.u_paddle, want.body_gap_raw)):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
         if trial < 3:
             assert want.paddle_gap_raw <= 0.0  # the contact branch was exercised
+        elif trial < 6:
+            assert want.body_part >= 0 and want.body_gap_raw < 0.0  # link3 (or a neighbour)

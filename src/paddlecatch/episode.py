@@ -35,7 +35,7 @@ from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.intercept import PlanResult
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
-from paddlecatch.world_step import world_step
+from paddlecatch.world_step import body_at, world_step
 
 NO_PLAN_DURATION = 2.5
 MAX_REPLAN_TRIES = 20  # replan attempts per episode, successful or not (one per separation)
@@ -193,6 +193,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     replans = []
     q = system.q_start.copy()
     arm = system.arm_at(q, face)
+    body = body_at(system, q)
     rec.add(0.0, q, np.zeros(7), arm.p_world_tip[0], np.zeros(3), arm.R_world_face[0],
             ball.p_world, ball.v_world, ball.w_world, int(catcher.phase), False, 0, 0,
             np.zeros(3), np.nan, np.inf, 0, -1, np.inf)
@@ -216,7 +217,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
                 catcher.needs_replan = False
                 catcher.replan_enabled = False
         dq = catcher.tick(t, q, arm, ball.p_world, ball.v_world)
-        q, arm, v_tip, _, step = world_step(system, q, dq, face, arm, ball)  # steps 2-3
+        q, arm, v_tip, _, step, body = world_step(system, q, dq, face, arm, ball, body)  # 2-3
         ball = step.state
         p_tip, R_face = arm.p_world_tip[0], arm.R_world_face[0]
         touching = step.paddle_gap_raw <= physics.contact_tolerance
@@ -231,7 +232,8 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
             break
     return Episode(**rec.finish(), plan=plan, scenario=scenario, system=system,
                    face=catcher.face, arm_stopped_t=catcher.arm_stopped_t,
-                   frozen_t=catcher.frozen_t, replans=tuple(replans))
+                   frozen_t=catcher.frozen_t, replans=tuple(replans),
+                   body_parts=system.collision.names)
 
 
 def _finished(catcher: Catcher, t: float, system: CatchSystem) -> bool:

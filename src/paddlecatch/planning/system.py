@@ -12,6 +12,7 @@ from paddlecatch.control import kernels as K
 from paddlecatch.control.config import ControllerConfig
 from paddlecatch.control.tracking import ArmKinematics, apply_face
 from paddlecatch.planning.config import PlannerConfig
+from paddlecatch.robot.collision import CollisionModel
 from paddlecatch.robot.kinematics import BatchKinematics
 from paddlecatch.robot.model import RobotModel
 from paddlecatch.robot.profiles import RobotProfile, get_profile
@@ -38,6 +39,11 @@ class CatchSystem:
     @cached_property
     def kinematics(self) -> BatchKinematics:
         return BatchKinematics.from_model(self.robot)
+
+    @cached_property
+    def collision(self) -> CollisionModel:
+        """The robot's collision geometry: fitted capsules and the exact disc."""
+        return CollisionModel.from_robot(self.robot)
 
     @cached_property
     def length_scale(self) -> float:
