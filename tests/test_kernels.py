@@ -90,20 +90,22 @@ def test_references_match_numpy(system):
             assert np.allclose(x, y[0], atol=1e-9)
 
 
-def _candidates(system, name):
+def _candidates(system, name, with_path=False):
     ball = get_scenario(name).initial_state()
     path = predict_flight(ball, system.planner.horizon, system.physics)
-    return make_candidates(system, path, 0.0, 0.0).candidates
+    cands = make_candidates(system, path, 0.0, 0.0).candidates
+    return (cands, path) if with_path else cands
 
 
 @pytest.mark.parametrize("name", ["drop-down", "other-side"])
 def test_compiled_rollout_matches_numpy_rollout(system, name):
-    cands = _candidates(system, name)
+    cands, path = _candidates(system, name, with_path=True)
     cands = cands.take(np.arange(0, len(cands), max(1, len(cands) // 8)))
     tip = system.robot.tip_pose(system.q_start)
     spline, ball_ref = references(system, cands, 0.0, tip.p_world_tip, tip.n_world)
-    ref = rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref)
-    fast = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref)
+    ref = rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref, ball_path=path)
+    fast = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref, ball_path=path)
+    assert np.all(np.isfinite(fast.min_ball_clearance))  # the path was checked
     # finite differences amplify rounding: acceleration by 1/dt, jerk by 1/dt^2
     atol = {"max_joint_accel": 1e-6, "max_joint_jerk": 1e-3}
     for field, a, b in zip(ref._fields, ref, fast):

@@ -51,8 +51,8 @@ def test_workspace_mask():
 def test_chosen_intercept_has_the_lowest_condition_number(system):
     captured = {}
 
-    def spy(*args):
-        captured["result"] = result = planner.rollout(*args)
+    def spy(*args, **path):
+        captured["result"] = result = planner.rollout(*args, **path)
         return result
 
     ball = BallState.at([0.507, 0.0, 1.33], [0.0, 0.0, 0.0])

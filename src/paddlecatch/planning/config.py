@@ -52,6 +52,17 @@ class PlannerConfig:
             times Franka's velocity limit, in both profiles: the ``ideal`` arm
             has unlimited speed in the report's sense (its demos need about
             5x), but a whip through a singularity is not a catch [-].
+        collision_dt: a rollout checks the robot's body against itself, the
+            ground and the ball's path every this long [s] (and at the
+            intercept): the paddle moves at most a few cm in between, less than
+            the clearances below plus the capsules' own margin over the meshes.
+        ball_clearance: no part of the robot but the disc comes closer than
+            this to the ball on its predicted path before the intercept, or on
+            its stopping path after it [m].
+        self_clearance: the paddle side (hand, fingers, handle, disc) stays
+            this far from the arm's links [m].
+        min_robot_height: every part of the robot but its base stays this far
+            above the ground [m].
         max_replans: after an unplanned separation (a bounce, a ball rolling
             off the rim) the catcher replans from the ball's state at most this
             many times per episode (0: never) [-].
@@ -77,6 +88,10 @@ class PlannerConfig:
     max_partial_mismatch: float = 1.5
     min_joint_margin: float = 0.0
     max_speed_ratio: float = 10.0
+    collision_dt: float = 0.004
+    ball_clearance: float = 0.005
+    self_clearance: float = 0.01
+    min_robot_height: float = 0.005
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

@@ -26,15 +26,18 @@ from numba import njit, prange
 from paddlecatch.control import kernels as K
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.identity_cache import by_identity
-from paddlecatch.planning.rollout import RolloutResult
+from paddlecatch.planning.rollout import CLEARANCE_CAP, RolloutResult, collision_stride
 from paddlecatch.planning.system import CatchSystem
+from paddlecatch.robot import collision_kernels as CK
+
+_NO_PATH = np.zeros((0, 3))
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
     hold_time, disc_radius, stage1_only, skip_wait, follow, follow_for, abort_lim, d_joint, dq_init,
-    ddq_init, q_range,
+    ddq_init, q_range, body, ball_path, path_t0, path_dt, stride,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c, rows,
 ):
     Rp, pp, R7, p7 = kin
@@ -54,6 +57,10 @@ def _rollouts(
     max_acc = np.zeros((B, 7))
     max_jrk = np.zeros((B, 7))
     min_margin = np.full(B, np.inf)
+    min_self, min_height, min_ball = np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf)
+    frame_c, a_loc_c, b_loc_c, R7d_c, p7d_c, rad_c, pairs_c, ground_c, disc_r, disc_h, r_ball = body
+    C = rad_c.shape[0]
+    M = ball_path.shape[0]
     for b in prange(B):
         i = rows[b]  # the candidate this row unrolls
         # the row's own copies of everything its ticks read: every use of a shared array
@@ -65,6 +72,13 @@ def _rollouts(
         coeffs_i, n0_i, axis_i = coeffs[i].copy(), n0[i].copy(), axis[i].copy()
         p_c_i, v_c_i, a_c_i, n_c_i = p_c[i].copy(), v_c[i].copy(), a_c[i].copy(), n_c[i].copy()
         work = K.new_work()
+        frame_, a_loc, b_loc, R7d, p7d = (frame_c.copy(), a_loc_c.copy(), b_loc_c.copy(),
+                                          R7d_c.copy(), p7d_c.copy())
+        rad_, pairs_, ground_ = rad_c.copy(), pairs_c.copy(), ground_c.copy()
+        path_ = ball_path.copy()
+        R_joint, p_joint = CK.new_collision_work()
+        a_w, b_w, R_disc, p_disc = np.empty((C, 3)), np.empty((C, 3)), np.empty((3, 3)), np.empty(3)
+        row_self, row_height, row_ball = np.inf, np.inf, np.inf
         q = q0.copy()
         q_c[b] = q0
         p_tip, R_face, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
@@ -90,9 +104,35 @@ def _rollouts(
         k_begin = max(0, int(np.floor((t0[i] - t_start) / dt)) - 1) if skip_wait else 0
         K.spline_at_into(t_c[i], t0[i], t_c[i], coeffs[i], n0[i], axis[i], angle[i],
                          p_d, v_spline_c, n_d, w_d)
+        if M > 0 and k_begin > 0:  # the ball's path past the arm waiting at q0
+            CK.capsules_into(q, Rp_, pp_, frame_, a_loc, b_loc, R7d, p7d, R_joint, p_joint,
+                             a_w, b_w, R_disc, p_disc)
+            row_self = CK.self_collision_clearance_capped(a_w, b_w, rad_, pairs_, p_disc, R_disc,
+                                                          disc_r, disc_h, CLEARANCE_CAP)
+            row_height = CK.ground_clearance(a_w, b_w, rad_, ground_, p_disc, R_disc, disc_r,
+                                             disc_h)[0]
+            for k in range(0, k_begin, stride):
+                m = min(max(int(np.rint((t_start + k * dt - path_t0) / path_dt)), 0), M - 1)
+                row_ball = min(row_ball, CK.point_capsules_clearance(path_[m], a_w, b_w, rad_)
+                               - r_ball)
         for k in range(k_begin, k_end + 1):
             t = t_start + k * dt
             K.fk_into(q, Rp_, pp_, R7_, p7_, face_i, work, p_tip, R_face, J)
+            if k % stride == 0 or k == k_contact:
+                CK.capsules_into(q, Rp_, pp_, frame_, a_loc, b_loc, R7d, p7d, R_joint, p_joint,
+                                 a_w, b_w, R_disc, p_disc)
+                row_self = min(row_self, CK.self_collision_clearance_capped(
+                    a_w, b_w, rad_, pairs_, p_disc, R_disc, disc_r, disc_h, CLEARANCE_CAP))
+                row_height = min(row_height, CK.ground_clearance(
+                    a_w, b_w, rad_, ground_, p_disc, R_disc, disc_r, disc_h)[0])
+                if M > 0 and k <= k_contact:  # the ball on its predicted path
+                    m = min(max(int(np.rint((t - path_t0) / path_dt)), 0), M - 1)
+                    row_ball = min(row_ball, CK.point_capsules_clearance(
+                        path_[m], a_w, b_w, rad_) - r_ball)
+                elif M > 0 and not follow:  # stage 2: the ball on its stopping path
+                    K.stop_into(t, t_c_i, slowdown_i, p_c_i, v_c_i, a_c_i, p_ref, v_ref, a_ref)
+                    row_ball = min(row_ball, CK.point_capsules_clearance(
+                        p_ref, a_w, b_w, rad_) - r_ball)
             if k < k_contact:
                 K.spline_into(t, dt, t0_i, t_c_i, coeffs_i, n0_i, axis_i, angle_i,
                               p_d, v_d, n_d, w_d)
@@ -151,9 +191,10 @@ def _rollouts(
             p_prev[:] = p_tip
         max_pos[b], max_nrm[b], low[b], max_nse[b] = row_pos, row_nrm, row_low, row_nse
         min_margin[b] = row_margin
+        min_self[b], min_height[b], min_ball[b] = row_self, row_height, row_ball
         max_dq[b], max_acc[b], max_jrk[b] = row_dq, row_acc, row_jrk
     return (max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc,
-            max_jrk, min_margin)
+            max_jrk, min_margin, min_self, min_height, min_ball)
 
 
 def _abort_limits(system: CatchSystem) -> np.ndarray:
@@ -178,7 +219,19 @@ def _constants(system: CatchSystem) -> tuple:
              ctrl.max_normal_rate),
             system.planner.hold_time, system.robot.paddle.radius, _abort_limits(system),
             np.asarray(gains.joint_scale, dtype=float),
-            np.stack([system.profile.limits.q_min, system.profile.limits.q_max]))
+            np.stack([system.profile.limits.q_min, system.profile.limits.q_max]),
+            body_args(system), collision_stride(system))
+
+
+def body_args(system: CatchSystem) -> tuple:
+    """The collision model's arrays the rollout kernel checks against, with the ball's
+    radius [m]: (frame, a_local, b_local, R_frame7_disc, p_frame7_disc, radius,
+    self_pairs, ground_parts, disc radius, disc thickness, ball radius)."""
+    cm = system.collision
+    return (cm.frame, cm.a_local, cm.b_local, cm.R_frame7_disc, cm.p_frame7_disc, cm.radius,
+            cm.self_pairs, cm.ground_parts, cm.disc_radius, cm.disc_thickness,
+            system.physics.ball_radius)
+
 
 
 def fast_rollout(
@@ -194,6 +247,9 @@ def fast_rollout(
     follow_through: bool = False,
     rows: np.ndarray | None = None,
     follow_for: float = np.inf,
+    ball_path: np.ndarray | None = None,
+    path_t0: float = 0.0,
+    path_dt: float = 1e-3,
 ) -> RolloutResult:
     """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result).
 
@@ -206,9 +262,17 @@ def fast_rollout(
     ``rows``: unroll only these candidates (indices into ``face``, ``spline`` and
     ``ball_ref``); the result then has one row per index. ``follow_for``: unroll
     the follow-through for at most this long [s] (a screen's shortcut).
+    ``ball_path``: the ball's predicted path, rows [p, ...] every ``path_dt`` [s] from
+    ``path_t0`` [s]: the rollout measures how close the robot's body comes to the
+    ball on it (up to the intercept, then along the stopping path; None: not
+    measured, ``min_ball_clearance`` is inf).
     """
     kin, q_rest, length_scale, gains, dt, g_world, standoff, ball_gains, hold, radius, abort, \
-        d_joint, q_range = _constants(system)
+        d_joint, q_range, body, stride = _constants(system)
+    if ball_path is None:
+        ball_path, path_t0, path_dt = _NO_PATH, 0.0, 1.0
+    else:
+        ball_path = np.ascontiguousarray(np.asarray(ball_path)[:, :3], dtype=float)
     q0 = np.ascontiguousarray(q0, dtype=float)
     dq0 = np.zeros(7) if dq0 is None else np.ascontiguousarray(dq0, dtype=float)
     ddq0 = np.zeros(7) if ddq0 is None else np.ascontiguousarray(ddq0, dtype=float)
@@ -217,7 +281,7 @@ def fast_rollout(
     out = _rollouts(
         kin, q0, q_rest, length_scale, gains, dt, float(t0), g_world, standoff, ball_gains, hold,
         radius, stage1_only, skip_wait, follow_through, float(follow_for), abort, d_joint, dq0,
-        ddq0, q_range,
+        ddq0, q_range, body, ball_path, float(path_t0), float(path_dt), stride,
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),

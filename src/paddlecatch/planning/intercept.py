@@ -120,6 +120,9 @@ def accept(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
     lim = system.profile.limits
     checks["within_joint_range"] = result.min_joint_margin >= cfg.min_joint_margin
     checks["no_whip"] = np.all(result.max_joint_speed <= cfg.max_speed_ratio * lim.dq_max, axis=1)
+    checks["clear_of_ball_path"] = result.min_ball_clearance >= cfg.ball_clearance
+    checks["no_self_collision"] = result.min_self_clearance >= cfg.self_clearance
+    checks["robot_above_ground"] = result.min_robot_height >= cfg.min_robot_height
     if stage1_only:
         del checks["keeps_ball_on_paddle"]
     if system.profile.enforce_limits:
@@ -171,6 +174,10 @@ CHECK_WORDS = {  # why a candidate fails each check
     "no_whip": "a joint would turn faster than 10x Franka's velocity limit (a whip through "
                "a singularity)",
     "within_limits": "Franka's joint speed, acceleration or jerk limits would be exceeded",
+    "clear_of_ball_path": "a part of the robot would be in the ball's path before the paddle "
+                          "meets it (or in its way on the paddle)",
+    "no_self_collision": "the paddle or the hand would strike the arm's own links",
+    "robot_above_ground": "a part of the robot would go below the ground",
 }
 
 
@@ -218,16 +225,18 @@ def plan_intercept(
               "candidates": len(cset.candidates)}
     plan = None
     if len(cset.candidates):
-        plan, more = _select(system, cset.candidates, q0, t_now, rollout_fn)
+        plan, more = _select(system, cset.candidates, q0, t_now, rollout_fn, path)
         counts.update(more)
     reason = "" if plan is not None else _reason(counts)
     return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path)
 
 
-def _select(system: CatchSystem, cands: Candidates, q0: np.ndarray, t0: float, rollout_fn):
+def _select(system: CatchSystem, cands: Candidates, q0: np.ndarray, t0: float, rollout_fn,
+            path: np.ndarray):
     tip0 = system.robot.tip_pose(q0)
     spline, ball_ref = references(system, cands, t0, tip0.p_world_tip, tip0.n_world)
-    result = rollout_fn(system, q0, t0, cands.face, spline, ball_ref)
+    result = rollout_fn(system, q0, t0, cands.face, spline, ball_ref, ball_path=path,
+                        path_t0=t0, path_dt=system.physics.dt)
     checks = accept(system, result)
     ok = np.ones(len(cands), dtype=bool)
     counts = {}

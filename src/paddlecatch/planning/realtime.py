@@ -80,6 +80,8 @@ from paddlecatch.robot.model import TipPose
 from paddlecatch.robot.profiles import get_profile
 
 LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
+WHOLE_SCREEN_DT = 0.005  # s: the step of that whole-motion screen
+SCREEN_STAGE2_AFTER = 2  # failed whole rollouts after which the rest are screened whole first
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
 REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
 BINDING_PICKS = 8  # stretches of the path whose gentlest candidates may word an infeasible plan
@@ -89,11 +91,14 @@ class _Problem:
     """What every search of one plan shares: the arm's state, the candidates, their
     reference family, the screen's closed loop and the pruning test's map."""
 
-    def __init__(self, system, q0, t0, cands, family, dq0, ddq0):
+    def __init__(self, system, q0, t0, cands, family, dq0, ddq0, path):
         self.system, self.q0, self.t0, self.cands, self.family = system, q0, t0, cands, family
+        # the ball's predicted path (rows every physics.dt from t0): the body keeps clear of it
+        self.path = {"ball_path": path, "path_t0": t0, "path_dt": system.physics.dt}
         self.dq0, self.ddq0 = dq0, ddq0
         self.screen = screen_system(system)
         self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT, PARTIAL_SCREEN_LIMIT_SLACK)
+        self.screen_whole = screen_system(system, WHOLE_SCREEN_DT)
         self.prescreen = prescreen_at(system, q0) if system.profile.enforce_limits else None
         # the prescreen's estimate at any match, its products done once for the plan
         self.estimate = None if self.prescreen is None else self.prescreen.family(family)
@@ -147,7 +152,8 @@ class _Search:
         result = fast_rollout(system, self.q0, self.t0, self.cands.face, self.spline,
                               self.ball_ref, stage1_only=stage1_only, dq0=self.dq0,
                               ddq0=self.ddq0, follow_through=self.follow_through, rows=rows,
-                              follow_for=PARTIAL_SCREEN_FOLLOW if screen else np.inf)
+                              follow_for=PARTIAL_SCREEN_FOLLOW if screen else np.inf,
+                              **self.problem.path)
         failures = self.problem.failures if not self.follow_through else None
         return result, passes(system, result, stage1_only, self.follow_through, failures)
 
@@ -195,8 +201,20 @@ class _Search:
         keys = (self.kappa[order],) + (() if score is None else (score[order],))
         order = order[np.lexsort(keys + (self.edge[order],))]
         tried = 0
-        for start in range(0, len(order), LAZY_BATCH):
+        start = 0
+        while start < len(order):
+            if start == SCREEN_STAGE2_AFTER:
+                # the first verified ones failed: the rest likely fail after the intercept
+                # too (stage 2 folds the wrist into the arm, whips, dips below the
+                # ground): screen their whole motion at the coarse step first
+                rest = order[start:]
+                _, ok = self.rollout(rest, stage1_only=False, system=self.problem.screen_whole)
+                self.kappa[rest[~ok]] = np.inf  # the screen rejects them, as in evaluate()
+                order = np.r_[order[:start], rest[ok]]
+                if start >= len(order):
+                    break
             rows = order[start:start + LAZY_BATCH]
+            start += LAZY_BATCH
             result, ok = self.rollout(rows, stage1_only=False)
             self.tried[rows] = True
             tried += len(rows)
@@ -274,7 +292,7 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
     if n:
         family = ReferenceFamily(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
                                  v0_tip=v0_tip, a0_tip=a0_tip)
-        problem = _Problem(system, q0, t_now, cands, family, dq0, ddq0)
+        problem = _Problem(system, q0, t_now, cands, family, dq0, ddq0, path)
         search = _Search(problem)
         search.coarse_to_fine(strides, keep, np.zeros(n))
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
@@ -400,7 +418,8 @@ def exhaustive_partial_match(system: CatchSystem, ball: BallState, t_now: float 
     for match in MATCH_LEVELS:
         spline, ball_ref = references(system, cands, t_now, tip0.p_world_tip, tip0.n_world,
                                       match=match)
-        result = fast_rollout(system, q0, t_now, cands.face, spline, ball_ref, follow_through=True)
+        result = fast_rollout(system, q0, t_now, cands.face, spline, ball_ref, follow_through=True,
+                              ball_path=path, path_t0=t_now, path_dt=system.physics.dt)
         ok = passes(system, result, follow_through=True)
         ok &= (1.0 - match) * speed <= system.planner.max_partial_mismatch
         if ok.any():
@@ -454,12 +473,12 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
         picks = picks[np.argsort(estimate[picks], kind="stable")]
         screen = screen_system(free)
         screened = fast_rollout(screen, q0, t_now, cands.face, search.spline, search.ball_ref,
-                                stage1_only=True, rows=picks)
+                                stage1_only=True, rows=picks, **search.problem.path)
         picks = picks[passes(screen, screened, stage1_only=True)]
         for start in range(0, len(picks), LAZY_BATCH):
             rows = picks[start:start + LAZY_BATCH]
             rollout = fast_rollout(free, q0, t_now, cands.face, search.spline, search.ball_ref,
-                                   rows=rows)
+                                   rows=rows, **search.problem.path)
             caught = np.flatnonzero(passes(free, rollout))
             if len(caught):
                 k = int(caught[0])

@@ -23,6 +23,8 @@ from paddlecatch.control.references import (
 )
 from paddlecatch.control.tracking import track_step
 from paddlecatch.planning.system import CatchSystem
+from paddlecatch.robot.collision import capsules_world, ground_clearances, self_clearances
+from paddlecatch.robot.proximity import point_segment_closest
 
 
 class RolloutResult(NamedTuple):
@@ -46,6 +48,14 @@ class RolloutResult(NamedTuple):
         min_joint_margin: (B,) smallest distance of any joint from its
             position range over the motion [rad] (< 0: out of Franka's range,
             which no Panda can reach whatever its speed).
+        min_self_clearance: (B,) smallest clearance between the paddle side
+            (hand, fingers, handle, disc) and the arm's links [m] (< 0: they
+            collide; at most ``CLEARANCE_CAP``), checked every ``planner.collision_dt``.
+        min_robot_height: (B,) lowest point of the robot (but its base) [m].
+        min_ball_clearance: (B,) smallest gap between the ball and the robot's
+            body other than the disc [m]: on its predicted path up to the
+            intercept (the arm waiting included), then on its planned stopping
+            path; inf when no path was given.
     """
 
     max_position_error: np.ndarray
@@ -61,6 +71,9 @@ class RolloutResult(NamedTuple):
     max_joint_accel: np.ndarray
     max_joint_jerk: np.ndarray
     min_joint_margin: np.ndarray
+    min_self_clearance: np.ndarray
+    min_robot_height: np.ndarray
+    min_ball_clearance: np.ndarray
 
 
 def _where(mask: np.ndarray, a: TipReference, b: TipReference) -> TipReference:
@@ -73,6 +86,47 @@ def disc_lowest_point(p_tip: np.ndarray, n: np.ndarray, radius: float) -> np.nda
     return p_tip[:, 2] - radius * np.sqrt(np.clip(1.0 - n[:, 2] ** 2, 0.0, 1.0))
 
 
+CLEARANCE_CAP = 0.05  # m: self-clearances are recorded up to this (farther is as good)
+
+
+def collision_stride(system: CatchSystem) -> int:
+    """Ticks between a rollout's collision checks (``planner.collision_dt``)."""
+    return max(1, int(round(system.planner.collision_dt / system.physics.dt)))
+
+
+def _collisions(out, system, q, rows, k, k_contact, t, stride, path, path_t0, path_dt,
+                ball_ref, cm, r_ball) -> None:
+    """The collision records of tick ``k`` for the candidates ``rows`` (every ``stride``
+    ticks and at the intercept; :func:`paddlecatch.planning.fast_rollout.fast_rollout`
+    does the same, compiled)."""
+    check = rows[(k % stride == 0) | (k == k_contact[rows])]
+    if not len(check):
+        return
+    self_gap = np.minimum(self_clearances(cm, q[check]).min(axis=1), CLEARANCE_CAP)
+    out.min_self_clearance[check] = np.minimum(out.min_self_clearance[check], self_gap)
+    out.min_robot_height[check] = np.minimum(out.min_robot_height[check],
+                                             ground_clearances(cm, q[check]).min(axis=1))
+    if path is None:
+        return
+    a, b = capsules_world(cm, q[check])
+    m = min(max(int(np.rint((t - path_t0) / path_dt)), 0), len(path) - 1)
+    p_ball = np.tile(path[m], (len(check), 1))
+    after = k > k_contact[check]
+    if after.any():
+        stop = BallStopReference(*(x[check[after]] for x in ball_ref))
+        p_ball[after] = stop.at(t)[0]
+    gap = point_capsules_clearance(p_ball, a, b, cm.radius) - r_ball
+    out.min_ball_clearance[check] = np.minimum(out.min_ball_clearance[check], gap)
+
+
+def point_capsules_clearance(p: np.ndarray, a: np.ndarray, b: np.ndarray,
+                             radius: np.ndarray) -> np.ndarray:
+    """(B,) smallest distance from points ``p`` (B, 3) to the surfaces of capsules with
+    ends ``a``, ``b`` (B, C, 3) and radii ``radius`` (C,) [m] (negative inside one)."""
+    t, d = point_segment_closest(p[:, None, :], a, b)
+    return (d - radius).min(axis=1)
+
+
 def rollout(
     system: CatchSystem,
     q0: np.ndarray,
@@ -80,8 +134,13 @@ def rollout(
     face: np.ndarray,
     spline: InterceptSpline,
     ball_ref: BallStopReference,
+    ball_path: np.ndarray | None = None,
+    path_t0: float = 0.0,
+    path_dt: float = 1e-3,
 ) -> RolloutResult:
-    """Unroll the controller for B candidates from configuration ``q0`` at ``t0``."""
+    """Unroll the controller for B candidates from configuration ``q0`` at ``t0``
+    (``ball_path``: the ball's predicted path, rows every ``path_dt`` [s] from
+    ``path_t0`` [s], against which the body's clearance is measured)."""
     dt = system.physics.dt
     gains = system.controller.gains
     ctrl = system.controller
@@ -94,8 +153,12 @@ def rollout(
     out = RolloutResult(
         np.zeros(B), np.zeros(B), np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf),
         np.tile(q0, (B, 1)), np.zeros((B, 5, 7)), np.full(B, np.inf), np.zeros((B, 7)), np.zeros(B),
-        np.zeros((B, 7)), np.zeros((B, 7)), np.full(B, np.inf),
+        np.zeros((B, 7)), np.zeros((B, 7)), np.full(B, np.inf), np.full(B, np.inf),
+        np.full(B, np.inf), np.full(B, np.inf),
     )
+    cm, r_ball = system.collision, system.physics.ball_radius
+    stride = collision_stride(system)
+    path = None if ball_path is None else np.asarray(ball_path)[:, :3]
     q_min, q_max = system.profile.limits.q_min, system.profile.limits.q_max
     q_range = np.stack([q_min, q_max])
     dq_prev, acc_prev = np.zeros((B, 7)), np.zeros((B, 7))
@@ -107,6 +170,8 @@ def rollout(
     for k in range(int(k_end.max()) + 1):
         rows = np.flatnonzero(k_end >= k)
         t = t0 + k * dt
+        _collisions(out, system, q, rows, k, k_contact, t, stride, path, path_t0, path_dt,
+                    ball_ref, cm, r_ball)
         arm = system.arm(q[rows], face[rows])
         sub_spline = InterceptSpline(*(x[rows] for x in spline))
         sub_ball = BallStopReference(*(x[rows] for x in ball_ref))
@@ -167,6 +232,7 @@ def rollout_each(
     face: np.ndarray,
     spline: InterceptSpline,
     ball_ref: BallStopReference,
+    **path,
 ) -> RolloutResult:
     """The same rollouts one candidate at a time: the per-candidate loop that
     :func:`rollout` batches (kept as the reference for tests and benchmarks)."""
@@ -174,5 +240,5 @@ def rollout_each(
     for b in range(len(face)):
         one = np.array([b])
         parts.append(rollout(system, q0, t0, face[one], InterceptSpline(*(x[one] for x in spline)),
-                             BallStopReference(*(x[one] for x in ball_ref))))
+                             BallStopReference(*(x[one] for x in ball_ref)), **path))
     return RolloutResult(*(np.concatenate(field) for field in zip(*parts)))

@@ -40,6 +40,8 @@ PARTIAL_SCREEN_LIMIT_SLACK = 1.0
 # screened candidates at the levels 0.5, 0.4, 0.3) no pass or fail changes against the whole
 # follow-through (10 do at 0.1 s); the 1 ms rollout that verifies the choice unrolls all of it.
 PARTIAL_SCREEN_FOLLOW = 0.2  # s
+SCREEN_SPEED_SLACK = 1.1  # the screen's joint speed bound, in the planner's
+SCREEN_CLEARANCE_SLACK = 0.01  # m the screen's clearances may fall below the planner's (to 0)
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
@@ -70,7 +72,15 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT,
         contact_position_error=p.contact_position_error * SCREEN_TRACK_SLACK**2,
         contact_velocity_error=p.contact_velocity_error * SCREEN_TRACK_SLACK**2,
         contact_normal_error=p.contact_normal_error * SCREEN_TRACK_SLACK,
-        min_disc_clearance=p.min_disc_clearance - 0.005)
+        min_disc_clearance=p.min_disc_clearance - 0.005,
+        # a screen of stage 2 only rejects gross failures too: speed 10 % over, clearances
+        # 1 cm under (the paddle moves a few cm per coarse step), and it leaves the
+        # ball's stickiness to the exact rollout
+        max_speed_ratio=p.max_speed_ratio * SCREEN_SPEED_SLACK,
+        ball_clearance=max(0.0, p.ball_clearance - SCREEN_CLEARANCE_SLACK),
+        self_clearance=max(0.0, p.self_clearance - SCREEN_CLEARANCE_SLACK),
+        min_robot_height=max(0.0, p.min_robot_height - SCREEN_CLEARANCE_SLACK),
+        normal_speed_margin=1e9)
     screen = dataclasses.replace(
         system, physics=dataclasses.replace(system.physics, dt=dt), planner=planner,
         controller=dataclasses.replace(system.controller, gains=gains))

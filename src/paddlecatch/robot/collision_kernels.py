@@ -270,3 +270,50 @@ def ground_clearance(a_world, b_world, radius, ground_parts, p_disc, R_disc, dis
         if z < lowest:
             lowest, part = z, k
     return lowest, part
+
+
+@njit(**JIT)
+def point_capsules_clearance(p, a_world, b_world, radius):
+    """Smallest distance [m] from point p to the surface of any capsule (negative
+    inside one)."""
+    worst = _BIG
+    for k in range(radius.shape[0]):
+        _, d = point_segment_closest(p, a_world[k], b_world[k])
+        worst = min(worst, d - radius[k])
+    return worst
+
+
+@njit(**JIT)
+def self_collision_clearance_capped(a_world, b_world, radius, pairs, p_disc, R_disc,
+                                    disc_radius, disc_thickness, cap):
+    """min(:func:`self_collision_clearance`, ``cap``) [m]: pairs whose cheap lower bound
+    (capsules: the distance of their segments' midpoints less both half-lengths and
+    radii; the disc: as there) reaches the smallest clearance so far - ``cap`` to
+    begin with - are skipped, so a planner that only asks whether the clearance
+    falls below a threshold under ``cap`` pays for the near pairs alone."""
+    C = radius.shape[0]
+    bound = np.sqrt(disc_radius * disc_radius + 0.25 * disc_thickness * disc_thickness)
+    worst = cap
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        if i == C or j == C:
+            m = j if i == C else i
+            _, d_centre = point_segment_closest(p_disc, a_world[m], b_world[m])
+            if d_centre - bound - radius[m] >= worst:
+                continue
+        else:
+            d2, h = 0.0, 0.0
+            for r in range(3):
+                mid = 0.5 * (a_world[i, r] + b_world[i, r] - a_world[j, r] - b_world[j, r])
+                d2 += mid * mid
+            li, lj = 0.0, 0.0
+            for r in range(3):
+                li += (b_world[i, r] - a_world[i, r]) ** 2
+                lj += (b_world[j, r] - a_world[j, r]) ** 2
+            h = 0.5 * (np.sqrt(li) + np.sqrt(lj))
+            if np.sqrt(d2) - h - radius[i] - radius[j] >= worst:
+                continue
+        c = pair_clearance(i, j, a_world, b_world, radius, p_disc, R_disc, disc_radius,
+                           disc_thickness)
+        worst = min(worst, c)
+    return worst
