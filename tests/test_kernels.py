@@ -107,7 +107,8 @@ def test_compiled_rollout_matches_numpy_rollout(system, name):
     fast = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref, ball_path=path)
     assert np.all(np.isfinite(fast.min_ball_clearance))  # the path was checked
     # finite differences amplify rounding: acceleration by 1/dt, jerk by 1/dt^2
-    atol = {"max_joint_accel": 1e-6, "max_joint_jerk": 1e-3}
+    atol = {"max_joint_accel": 1e-6, "max_joint_jerk": 1e-3,
+            "turning_deceleration": 1e-6}  # arccos near 1 amplifies rounding
     for field, a, b in zip(ref._fields, ref, fast):
         assert np.allclose(a, b, atol=atol.get(field, 1e-9), rtol=0), field
     stage1 = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref, stage1_only=True)

@@ -6,7 +6,9 @@ Outcomes:
 * ``infeasible``: (``panda`` profile) the ideal arm could catch it, but not within
   Franka's limits (the reason names the binding limit);
 * ``blocked``: the ball struck another part of the robot (a link, the hand, a
-  finger, the handle) before it reached the paddle; the reason names the part;
+  finger, the handle) before it reached the paddle; the reason names the part
+  (and, when no intercept was planned, why: a throw the planner rejects still
+  hits the arm waiting for it);
 * ``missed``: a plan existed but the ball never touched the paddle;
 * ``caught``: after first contact the ball touches neither the ground nor any
   other part of the robot, and at the end of the recording - which runs at
@@ -105,14 +107,17 @@ def rest_time(ep: Episode, start: int) -> float | None:
 def classify(ep: Episode) -> tuple[str, str, dict]:
     """(outcome, reason, details) of an episode."""
     dt = ep.system.physics.dt
-    if ep.plan.plan is None:
-        return ("infeasible" if ep.plan.infeasible else "unreachable"), ep.plan.reason, {}
     first = first_contact_index(ep)
     touches = body_touches(ep)
     if len(touches) and (first is None or touches[0] < first):
+        # what happened, whatever the plan: a ball the arm could not intercept still hits it
         row = int(touches[0])
+        unplanned = "" if ep.plan.plan is not None else (
+            f" ({'infeasible' if ep.plan.infeasible else 'unreachable'}: {ep.plan.reason})")
         return ("blocked", f"the ball struck {part_name(ep, row)} at t = {ep.t[row]:.3f} s "
-                "before it reached the paddle", {})
+                f"before it reached the paddle{unplanned}", {})
+    if ep.plan.plan is None:
+        return ("infeasible" if ep.plan.infeasible else "unreachable"), ep.plan.reason, {}
     if first is None:
         return "missed", "the ball never touched the paddle", {}
     runs = contact_runs(ep.contact, dt, ep.paddle_event)

@@ -63,6 +63,17 @@ class PlannerConfig:
             this far from the arm's links [m].
         min_robot_height: every part of the robot but its base stays this far
             above the ground [m].
+        contact_lag: how long a real ball's contact force lags behind the
+            motion of the face [s]: the ball deforms, and its contact lasts a few
+            ms (MuJoCo's soft contact, tuned to the ball's restitution, rests
+            ~1.5 mm deep and answers in ~2.5 ms). A face that turns while it
+            decelerates the ball then pushes slightly off its planned normal, and
+            on a frictionless face the sideways velocity this leaves is never
+            taken away: about ``contact_lag * turning_deceleration`` (measured
+            against MuJoCo on the ideal arm's human-like catches: it predicts
+            the ball's final sideways speed there within ~30 %).
+        max_compliance_slip: the most sideways speed that lag may leave [m/s]
+            (below the 0.02 m/s at which a ball counts as at rest).
         max_replans: after an unplanned separation (a bounce, a ball rolling
             off the rim) the catcher replans from the ball's state at most this
             many times per episode (0: never) [-].
@@ -92,6 +103,8 @@ class PlannerConfig:
     ball_clearance: float = 0.005
     self_clearance: float = 0.01
     min_robot_height: float = 0.005
+    contact_lag: float = 0.0025
+    max_compliance_slip: float = 0.015
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

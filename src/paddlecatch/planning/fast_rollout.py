@@ -58,6 +58,7 @@ def _rollouts(
     max_jrk = np.zeros((B, 7))
     min_margin = np.full(B, np.inf)
     min_self, min_height, min_ball = np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf)
+    turn = np.zeros(B)
     frame_c, a_loc_c, b_loc_c, R7d_c, p7d_c, rad_c, pairs_c, ground_c, disc_r, disc_h, r_ball = body
     C = rad_c.shape[0]
     M = ball_path.shape[0]
@@ -78,7 +79,8 @@ def _rollouts(
         path_ = ball_path.copy()
         R_joint, p_joint = CK.new_collision_work()
         a_w, b_w, R_disc, p_disc = np.empty((C, 3)), np.empty((C, 3)), np.empty((3, 3)), np.empty(3)
-        row_self, row_height, row_ball = np.inf, np.inf, np.inf
+        row_self, row_height, row_ball, row_turn = np.inf, np.inf, np.inf, 0.0
+        n_face_prev = np.zeros(3)
         q = q0.copy()
         q_c[b] = q0
         p_tip, R_face, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
@@ -145,6 +147,13 @@ def _rollouts(
                                   standoff, dt, k_bp, k_bd, f_min,
                                   K.feedback_weight(t - t_c_i, ramp), max_rate, p_d, v_d, n_d, w_d)
                 n_prev[:] = n_d
+                if k > k_contact:  # the face turning while it decelerates the ball
+                    cos = (R_face[0, 2] * n_face_prev[0] + R_face[1, 2] * n_face_prev[1]
+                           + R_face[2, 2] * n_face_prev[2])
+                    row_turn += np.sqrt(a_ref[0] ** 2 + a_ref[1] ** 2 + a_ref[2] ** 2) * \
+                        np.arccos(min(max(cos, -1.0), 1.0))
+            for r in range(3):
+                n_face_prev[r] = R_face[r, 2]
             K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest_, length_scale,
                          k_p, k_n, k_0, mu, d_joint_, q_range_, zone, work, J5, dq, e_p, e_n)
             ep = np.sqrt(e_p[0] ** 2 + e_p[1] ** 2 + e_p[2] ** 2)
@@ -192,9 +201,10 @@ def _rollouts(
         max_pos[b], max_nrm[b], low[b], max_nse[b] = row_pos, row_nrm, row_low, row_nse
         min_margin[b] = row_margin
         min_self[b], min_height[b], min_ball[b] = row_self, row_height, row_ball
+        turn[b] = row_turn
         max_dq[b], max_acc[b], max_jrk[b] = row_dq, row_acc, row_jrk
     return (max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc,
-            max_jrk, min_margin, min_self, min_height, min_ball)
+            max_jrk, min_margin, min_self, min_height, min_ball, turn)
 
 
 def _abort_limits(system: CatchSystem) -> np.ndarray:

@@ -123,8 +123,11 @@ def accept(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
     checks["clear_of_ball_path"] = result.min_ball_clearance >= cfg.ball_clearance
     checks["no_self_collision"] = result.min_self_clearance >= cfg.self_clearance
     checks["robot_above_ground"] = result.min_robot_height >= cfg.min_robot_height
+    checks["robust_to_contact_lag"] = (cfg.contact_lag * result.turning_deceleration
+                                       <= cfg.max_compliance_slip)
     if stage1_only:
         del checks["keeps_ball_on_paddle"]
+        del checks["robust_to_contact_lag"]
     if system.profile.enforce_limits:
         checks["within_limits"] = within_limits(system, result)
     return checks
@@ -178,6 +181,8 @@ CHECK_WORDS = {  # why a candidate fails each check
                           "meets it (or in its way on the paddle)",
     "no_self_collision": "the paddle or the hand would strike the arm's own links",
     "robot_above_ground": "a part of the robot would go below the ground",
+    "robust_to_contact_lag": "the face would turn too fast while it slows the ball: a real "
+                             "ball's contact lag would leave it sliding on the face",
 }
 
 

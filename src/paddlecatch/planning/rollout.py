@@ -56,6 +56,10 @@ class RolloutResult(NamedTuple):
             body other than the disc [m]: on its predicted path up to the
             intercept (the arm waiting included), then on its planned stopping
             path; inf when no path was given.
+        turning_deceleration: (B,) stage 2's integral of the ball's planned
+            deceleration times the rate at which the face turns,
+            ``sum |a_ref| * angle`` over the ticks after the intercept [m/s]
+            (see ``PlannerConfig.contact_lag``).
     """
 
     max_position_error: np.ndarray
@@ -74,6 +78,7 @@ class RolloutResult(NamedTuple):
     min_self_clearance: np.ndarray
     min_robot_height: np.ndarray
     min_ball_clearance: np.ndarray
+    turning_deceleration: np.ndarray
 
 
 def _where(mask: np.ndarray, a: TipReference, b: TipReference) -> TipReference:
@@ -154,8 +159,9 @@ def rollout(
         np.zeros(B), np.zeros(B), np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf),
         np.tile(q0, (B, 1)), np.zeros((B, 5, 7)), np.full(B, np.inf), np.zeros((B, 7)), np.zeros(B),
         np.zeros((B, 7)), np.zeros((B, 7)), np.full(B, np.inf), np.full(B, np.inf),
-        np.full(B, np.inf), np.full(B, np.inf),
+        np.full(B, np.inf), np.full(B, np.inf), np.zeros(B),
     )
+    n_face_prev = np.zeros((B, 3))
     cm, r_ball = system.collision, system.physics.ball_radius
     stride = collision_stride(system)
     path = None if ball_path is None else np.asarray(ball_path)[:, :3]
@@ -185,6 +191,12 @@ def rollout(
         )
         ref = _where(stage1, ref1, ref2)
         n_prev[rows] = np.where(stage1[:, None], n_prev[rows], ref2.n_d)
+        n_face = arm.R_world_face[:, :, 2]
+        after = k > k_contact[rows]
+        cos = np.clip(np.sum(n_face * n_face_prev[rows], axis=1), -1.0, 1.0)
+        out.turning_deceleration[rows] += np.where(
+            after, np.linalg.norm(a_ref, axis=1) * np.arccos(cos), 0.0)
+        n_face_prev[rows] = n_face
         res = track_step(arm, q[rows], ref, system.q_start, system.length_scale, gains, q_range)
         e_p = np.linalg.norm(res.e_p, axis=1)
         e_n = np.arcsin(np.clip(np.linalg.norm(res.e_n, axis=1), 0.0, 1.0))
