@@ -115,19 +115,21 @@ def test_compiled_body_step_matches_numpy():
 
 @pytest.mark.parametrize("aim,struck", [("panda_link1", "panda_link1"),
                                         ("panda_link2", "panda_link2"),
-                                        ("panda_link4", "panda_link3")])  # the elbow's near side
+                                        ("panda_link4", "panda_link3"),  # the elbow's near side
+                                        ("panda_link5", None)])  # its capsule, not its hull
 def test_a_ball_thrown_at_the_still_arm_bounces_off_the_link_it_strikes_as_in_mujoco(aim, struck):
     """Our engine (capsules) against MuJoCo (the collision meshes' convex hulls): a ball
     thrown horizontally at a link of the arm standing at the ready pose strikes the
     same link at about the same time and leaves in about the same direction. (The
-    capsules contain the hulls, up to a few cm proud of them where a link is not
-    round: a ball aimed at their edges can meet a capsule and miss the hull.)"""
+    capsules contain the hulls, up to 5 cm proud of them where a link is not
+    round; a capsule's touch is decided by the part's hull, so a ball that grazes
+    link5's capsule and misses its hull flies on in both engines.)"""
     pytest.importorskip("mujoco")
     from paddlecatch.crosscheck import replay
     from paddlecatch.mujoco_world import world_for
     from paddlecatch.planning.system import CatchSystem
     from paddlecatch.robot.collision import capsules_world
-    from paddlecatch.world_step import body_at, world_step
+    from paddlecatch.world_step import body_at, exact_body_step, world_step
 
     system = CatchSystem()
     cm, q = system.collision, system.q_start
@@ -140,19 +142,27 @@ def test_a_ball_thrown_at_the_still_arm_bounces_off_the_link_it_strikes_as_in_mu
     # ours: the arm held still (dq = 0), the ball against the whole robot
     ball, arm, body = BallState.at(p0, v0), system.arm_at(q), body_at(system, q)
     ours, parts = [ball.v_world], []
-    for _ in range(n - 1):
-        _, arm, _, _, step, body = world_step(system, q, np.zeros(7), 1.0, arm, ball, body)
-        ball = step.state
+    for _ in range(n - 1):  # as the episode steps: capsules first, the part's hull decides
+        moved = world_step(system, q, np.zeros(7), 1.0, arm, ball, body)
+        step = moved.ball
+        if step.body_gap_raw <= 0.0:
+            step = exact_body_step(system, system.hulls, ball, q, np.zeros(7), 1.0, arm, moved,
+                                   body)
+        arm, body, ball = moved.arm, moved.body, step.state
         ours.append(ball.v_world)
         parts.append(cm.names[step.body_part] if step.body_part >= 0 else None)
-    k_ours = next(k for k, p in enumerate(parts) if p is not None)
     # MuJoCo
     world = world_for(system.robot.paddle, system.physics)
     t = np.arange(n) * system.physics.dt
     trace = replay(world, t, np.tile(q, (n, 1)), np.zeros((n, 7)), p0, v0, np.zeros(3))
+    if struck is None:  # grazes the capsule, misses the part: no touch in either engine
+        assert set(parts) == {None} and trace.touches == ()
+        np.testing.assert_allclose(ours[-1], trace.v_ball[-1], atol=1e-6)
+        return
+    k_ours = next(k for k, p in enumerate(parts) if p is not None)
     k_mj, body_mj, _ = trace.touches[0]
     assert parts[k_ours] == body_mj == struck
-    assert abs(k_ours + 1 - k_mj) <= 10  # ms: the capsule stands up to ~2 cm proud of the hull
+    assert abs(k_ours + 1 - k_mj) <= 3  # ms
     v_ours, v_mj = ours[-1], trace.v_ball[-1]
     cos = v_ours @ v_mj / (np.linalg.norm(v_ours) * np.linalg.norm(v_mj))
     assert v_ours[1] > 0.3 and v_mj[1] > 0.3  # both bounced back toward +y

@@ -35,7 +35,7 @@ from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.intercept import PlanResult
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
-from paddlecatch.world_step import body_at, world_step
+from paddlecatch.world_step import body_at, exact_body_step, world_step
 
 NO_PLAN_DURATION = 2.5
 MAX_REPLAN_TRIES = 20  # replan attempts per episode, successful or not (one per separation)
@@ -217,7 +217,11 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
                 catcher.needs_replan = False
                 catcher.replan_enabled = False
         dq = catcher.tick(t, q, arm, ball.p_world, ball.v_world)
-        q, arm, v_tip, _, step, body = world_step(system, q, dq, face, arm, ball, body)  # 2-3
+        moved = world_step(system, q, dq, face, arm, ball, body)  # steps 2-3
+        step = moved.ball
+        if step.body_gap_raw <= 0.0:  # a capsule touched: the part's exact geometry decides
+            step = exact_body_step(system, system.hulls, ball, q, dq, face, arm, moved, body)
+        q, arm, v_tip, body = moved.q, moved.arm, moved.v_tip, moved.body
         ball = step.state
         p_tip, R_face = arm.p_world_tip[0], arm.R_world_face[0]
         touching = step.paddle_gap_raw <= physics.contact_tolerance

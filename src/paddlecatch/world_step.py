@@ -23,12 +23,22 @@ import numpy as np
 from numba import njit
 
 from paddlecatch.ball.kernels import physics_args, step_ball_kernel, step_result
-from paddlecatch.ball.physics import StepResult
+from paddlecatch.ball.physics import (
+    NO_PART,
+    Body,
+    ContactEvent,
+    Disc,
+    StepResult,
+    closest_point_on_segment,
+    resolve_impact,
+    step_ball,
+)
 from paddlecatch.ball.state import BallState
 from paddlecatch.control import kernels as K
 from paddlecatch.control.tracking import ArmKinematics
 from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.system import CatchSystem
+from paddlecatch.robot.collision import joint_frames
 from paddlecatch.robot.collision_kernels import capsules_into, new_collision_work
 
 
@@ -134,4 +144,50 @@ def world_step(system: CatchSystem, q: np.ndarray, dq: np.ndarray, face: float,
                      (a_new, b_new))
 
 
-__all__ = ["WorldStep", "body_at", "world_step"]
+def exact_body_step(system: CatchSystem, hulls, ball: BallState, q: np.ndarray,
+                    dq: np.ndarray, face: float, arm: ArmKinematics, step: WorldStep,
+                    body_prev: tuple) -> StepResult:
+    """The ball's step of ``step`` (which moved the arm from ``q``, kinematics ``arm``
+    and capsule ends ``body_prev``, by ``dq``) redone against the parts' exact
+    geometry (``hulls``, :class:`paddlecatch.robot.hulls.RobotHulls`) where a
+    capsule touched: the numpy engine (:func:`paddlecatch.ball.physics.step_ball`)
+    with each touched capsule's contact decided by its part's convex hull or boxes
+    (its velocity field that of the capsule's rigid link)."""
+    cm, physics, paddle = system.collision, system.physics, system.robot.paddle
+    dt = physics.dt
+    a1, b1 = step.body
+    a0, b0 = body_prev
+    R_joint = joint_frames(cm, step.q[None])[0][0]
+    w_frame = np.vstack([np.zeros(3), np.cumsum(R_joint[1:, :, 2] * dq[:, None], axis=0)])
+    body = Body(a1, b1, cm.radius, (a1 - a0) / dt, (b1 - b0) / dt, w_frame[cm.frame],
+                physics.robot_restitution, physics.robot_friction)
+    disc = Disc(step.arm.p_world_tip[0], step.arm.R_world_face[0], step.v_tip, step.w_tip,
+                paddle.radius, paddle.thickness, paddle.restitution, paddle.friction)
+    hulls.pose(step.q)
+
+    def exact(p, v, w, body, cfg):
+        event, part, deepest, gap_min = ContactEvent.NONE, NO_PART, np.inf, np.inf
+        r = cfg.ball_radius
+        for i in range(len(body.radius)):
+            s_point, _ = closest_point_on_segment(p, body.a_world[i], body.b_world[i])
+            capsule_gap = float(np.linalg.norm(p - s_point)) - body.radius[i] - r
+            if capsule_gap > 0.0:  # clear of the capsule, so of the part it contains
+                gap_min = min(gap_min, capsule_gap)
+                continue
+            gap, n, c = hulls.sphere_contact(i, p, r)
+            gap_min = min(gap_min, gap)
+            if gap > 0.0:
+                continue
+            v_surface = body.v_a_world[i] + np.cross(body.w_world[i], c - body.a_world[i])
+            v, w, ev, _u = resolve_impact(v, w, n, v_surface, body.restitution, body.friction,
+                                          cfg.stickiness, cfg)
+            event = max(event, ev)
+            if gap < deepest:
+                deepest, part = gap, i
+            p = p - gap * n  # no penetration: out along the normal
+        return p, v, w, ContactEvent(event), part, gap_min
+
+    return step_ball(ball, disc, physics, body, body_fn=exact)
+
+
+__all__ = ["WorldStep", "body_at", "exact_body_step", "world_step"]

@@ -256,9 +256,11 @@ def body_contacts(p: np.ndarray, v: np.ndarray, w: np.ndarray, body: Body,
 
 
 def step_ball(state: BallState, disc: Disc | None, cfg: PhysicsConfig,
-              body: Body | None = None) -> StepResult:
+              body: Body | None = None, body_fn=None) -> StepResult:
     """Advance the ball one step against the paddle ``disc`` (or none), the robot's
-    ``body`` (or none) and the ground."""
+    ``body`` (or none) and the ground. ``body_fn``: the body's contacts, with the
+    signature and result of :func:`body_contacts` (default), e.g. against the
+    parts' exact geometry."""
     state = flight_step(state, cfg)
     p, v, w = state
     r = cfg.ball_radius
@@ -280,7 +282,7 @@ def step_ball(state: BallState, disc: Disc | None, cfg: PhysicsConfig,
         gap = max(gap_raw, 0.0)
     body_event, body_part, body_gap = ContactEvent.NONE, NO_PART, np.inf
     if body is not None:
-        p, v, w, body_event, body_part, body_gap = body_contacts(p, v, w, body, cfg)
+        p, v, w, body_event, body_part, body_gap = (body_fn or body_contacts)(p, v, w, body, cfg)
     ground_event = ContactEvent.NONE
     if p[2] - r <= 0.0:
         n_g = np.array([0.0, 0.0, 1.0])

@@ -46,6 +46,14 @@ class CatchSystem:
         return CollisionModel.from_robot(self.robot)
 
     @cached_property
+    def hulls(self):
+        """The parts' exact geometry (:class:`paddlecatch.robot.hulls.RobotHulls`), which
+        decides a contact that a capsule reports (built when first needed)."""
+        from paddlecatch.robot.hulls import RobotHulls
+
+        return RobotHulls(self.robot, self.collision)
+
+    @cached_property
     def length_scale(self) -> float:
         """Characteristic length L: Angeles's natural length at the start pose [m]."""
         return self.robot.length_scale
