@@ -92,3 +92,20 @@ def test_arm_start_pose_by_name_or_joints_and_bad_values_named():
                        ('elbow = 1', "arm.elbow")):
         with pytest.raises(ScenarioError, match=field.replace("[", r"\[").replace("]", r"\]")):
             parse_scenario(base + f'[arm]\n{bad}\n')
+
+
+@pytest.mark.parametrize("p_world,part", [
+    ("[0.0, 0.0, 0.2]", "panda_link1"),       # inside the shoulder
+    ("[0.307, 0.0, 0.33]", "paddle_disc"),    # inside the disc at the ready pose
+])
+def test_a_ball_that_starts_inside_the_robot_is_bad_input(tmp_path, capsys, p_world, part):
+    from paddlecatch.cli import main
+
+    path = tmp_path / "inside.toml"
+    path.write_text(f"[ball]\np_world = {p_world}\nv_world = [0.0, 0.0, 0.0]\n")
+    out = tmp_path / "run"
+    assert main(["run", "--scenario-file", str(path), "--out", str(out), "--no-plots",
+                 "--no-replay"]) == 2
+    err = capsys.readouterr().err
+    assert "ball.p_world" in err and part in err and "Traceback" not in err
+    assert not out.exists()

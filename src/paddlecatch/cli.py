@@ -169,7 +169,7 @@ def _resolve_scenario(args):
 def cmd_run(args) -> int:
     from paddlecatch.configure import build_system
     from paddlecatch.planning.realtime import plan_realtime
-    from paddlecatch.episode import run_episode, with_start_pose
+    from paddlecatch.episode import check_start, run_episode, with_start_pose
     from paddlecatch.outcome import summarize
     from paddlecatch.recording import save_episode
     from paddlecatch.report import format_summary
@@ -182,6 +182,7 @@ def cmd_run(args) -> int:
     # load the compiled kernels and build the arm's caches first (as a controller
     # would before the throw), so planning_ms is the plan's own time: other throws,
     # a fast one and slow ones (many candidates)
+    check_start(system, scenario)  # bad input: before any work, nothing written
     posed = with_start_pose(system, scenario)
     warm_up = [get_scenario(name) for name in ("side", "short-drop")]
     warm_up += [get_scenario("random", seed, "gentle") for seed in (0, 1)]

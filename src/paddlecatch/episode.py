@@ -25,12 +25,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from paddlecatch.ball.physics import ContactEvent
+from paddlecatch.ball.physics import (
+    ContactEvent,
+    Disc,
+    closest_point_on_disc,
+    closest_point_on_segment,
+)
 from paddlecatch.ball.scenarios import Scenario
 from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
 from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.phases import Phase
+from paddlecatch.exceptions import ScenarioError
 from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.intercept import PlanResult
 from paddlecatch.planning.realtime import plan_realtime
@@ -169,8 +175,41 @@ def _posed(system: CatchSystem, q_start: tuple) -> CatchSystem:
     return dataclasses.replace(system, robot=robot)
 
 
+def check_start(system: CatchSystem, scenario: Scenario) -> None:
+    """Reject a ball that starts inside or touching the robot (at its start pose).
+
+    Raises:
+        ScenarioError: naming the part the ball touches and the gap [m].
+    """
+    system = with_start_pose(system, scenario)
+    p_ball, r = np.asarray(scenario.p_world, float), system.physics.ball_radius
+    hulls, cm = system.hulls, system.collision
+    hulls.pose(system.q_start)
+    a, b = body_at(system, system.q_start)
+    arm = system.arm_at(system.q_start)
+    paddle = system.robot.paddle
+    disc = Disc(arm.p_world_tip[0], arm.R_world_face[0], np.zeros(3), np.zeros(3),
+                paddle.radius, paddle.thickness, paddle.restitution, paddle.friction)
+    gaps = {"paddle_disc": closest_point_on_disc(p_ball, disc)[2] - r}
+    for i, name in enumerate(cm.names):
+        s_point, _ = closest_point_on_segment(p_ball, a[i], b[i])
+        if np.linalg.norm(p_ball - s_point) - cm.radius[i] - r <= 0.0:  # near: ask the part
+            gaps[name] = hulls.sphere_contact(i, p_ball, r)[0]
+    part, gap = min(gaps.items(), key=lambda item: item[1])
+    if gap <= 0.0:
+        raise ScenarioError(
+            "ball.p_world", f"the ball starts {'inside' if gap < -1e-9 else 'touching'} "
+            f"{part} (gap {gap * 1e3:.1f} mm) at the arm's start pose",
+            "a start at least the ball's radius clear of every part of the robot")
+
+
 def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None) -> Episode:
-    """Plan and simulate one catch of ``scenario`` (deterministic)."""
+    """Plan and simulate one catch of ``scenario`` (deterministic).
+
+    Raises:
+        ScenarioError: the ball starts inside or touching the robot (:func:`check_start`).
+    """
+    check_start(system, scenario)
     system = with_start_pose(system, scenario)
     physics, dt = system.physics, system.physics.dt
     ball = scenario.initial_state()
@@ -248,4 +287,4 @@ def _finished(catcher: Catcher, t: float, system: CatchSystem) -> bool:
     return False
 
 
-__all__ = ["Episode", "run_episode", "ContactEvent", "Phase"]
+__all__ = ["Episode", "check_start", "run_episode", "ContactEvent", "Phase"]
