@@ -176,3 +176,26 @@ def test_reference_family_equals_direct_references_at_every_match(panda_system):
             clear = np.abs(direct / pre.bound - 1.0) > 1e-9  # (not at the bound to rounding)
             assert np.array_equal((estimate.ratio(match) <= pre.bound)[clear],
                                   pre.keep(want[0])[clear])
+
+
+def test_contact_lag_estimate_matches_the_rollouts_and_prunes_no_catch(system):
+    """The stopping reference alone gives the contact-lag slip of a candidate's stage 2
+    within 10 % of the rollout's (tracking candidates), so its prescreen (at
+    LAG_SCREEN_SLACK past the bound) never prunes a candidate the rollout accepts."""
+    from paddlecatch.planning.candidates import references
+    from paddlecatch.planning.intercept import passes
+    from paddlecatch.planning.screen import LAG_SCREEN_SLACK, lag_estimate
+
+    for sc in [get_scenario("random", s, "human") for s in range(4)] + [
+            get_scenario("random", s, "toss") for s in range(4)]:
+        sy = with_start_pose(system, sc)
+        cands, tip = _candidates(sy, sc)
+        spline, ball_ref = references(sy, cands, 0.0, tip.p_world_tip, tip.n_world)
+        result = fast_rollout(sy, sy.q_start, 0.0, cands.face, spline, ball_ref)
+        estimate = lag_estimate(sy, ball_ref)
+        tracking = result.max_position_error <= sy.planner.max_track_error
+        rollout = sy.planner.contact_lag * result.turning_deceleration
+        ratio = estimate[tracking] / np.maximum(rollout[tracking], 1e-12)
+        assert np.all((ratio > 0.9) & (ratio < 1.1)), sc
+        pruned = estimate > LAG_SCREEN_SLACK * sy.planner.max_compliance_slip
+        assert not np.any(pruned & passes(sy, result)), sc

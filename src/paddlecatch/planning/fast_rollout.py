@@ -76,7 +76,7 @@ def _rollouts(
         frame_, a_loc, b_loc, R7d, p7d = (frame_c.copy(), a_loc_c.copy(), b_loc_c.copy(),
                                           R7d_c.copy(), p7d_c.copy())
         rad_, pairs_, ground_ = rad_c.copy(), pairs_c.copy(), ground_c.copy()
-        path_ = ball_path.copy()
+        p_path = np.empty(3)  # the ball's predicted position at a tick (read from ball_path)
         R_joint, p_joint = CK.new_collision_work()
         a_w, b_w, R_disc, p_disc = np.empty((C, 3)), np.empty((C, 3)), np.empty((3, 3)), np.empty(3)
         row_self, row_height, row_ball, row_turn = np.inf, np.inf, np.inf, 0.0
@@ -115,7 +115,9 @@ def _rollouts(
                                              disc_h)[0]
             for k in range(0, k_begin, stride):
                 m = min(max(int(np.rint((t_start + k * dt - path_t0) / path_dt)), 0), M - 1)
-                row_ball = min(row_ball, CK.point_capsules_clearance(path_[m], a_w, b_w, rad_)
+                # element reads: a view into the shared path would count references on it
+                p_path[0], p_path[1], p_path[2] = ball_path[m, 0], ball_path[m, 1], ball_path[m, 2]
+                row_ball = min(row_ball, CK.point_capsules_clearance(p_path, a_w, b_w, rad_)
                                - r_ball)
         for k in range(k_begin, k_end + 1):
             t = t_start + k * dt
@@ -129,8 +131,10 @@ def _rollouts(
                     a_w, b_w, rad_, ground_, p_disc, R_disc, disc_r, disc_h)[0])
                 if M > 0 and k <= k_contact:  # the ball on its predicted path
                     m = min(max(int(np.rint((t - path_t0) / path_dt)), 0), M - 1)
+                    p_path[0], p_path[1] = ball_path[m, 0], ball_path[m, 1]
+                    p_path[2] = ball_path[m, 2]
                     row_ball = min(row_ball, CK.point_capsules_clearance(
-                        path_[m], a_w, b_w, rad_) - r_ball)
+                        p_path, a_w, b_w, rad_) - r_ball)
                 elif M > 0 and not follow:  # stage 2: the ball on its stopping path
                     K.stop_into(t, t_c_i, slowdown_i, p_c_i, v_c_i, a_c_i, p_ref, v_ref, a_ref)
                     row_ball = min(row_ball, CK.point_capsules_clearance(

@@ -67,9 +67,11 @@ from paddlecatch.planning.intercept import (
 )
 from paddlecatch.planning.rollout import RolloutResult
 from paddlecatch.planning.screen import (
+    LAG_SCREEN_SLACK,
     PARTIAL_SCREEN_DT,
     PARTIAL_SCREEN_FOLLOW,
     PARTIAL_SCREEN_LIMIT_SLACK,
+    lag_estimate,
     prescreen_at,
     screen_system,
 )
@@ -131,6 +133,22 @@ class _Search:
             self.kappa[~keep] = np.inf
         self.problem = problem
         self._references = None
+        self._lag_pruned = follow_through  # the contact-lag prescreen (full matches only)
+
+    def prune_lagging(self) -> None:
+        """Set aside (once) the candidates whose stage 2 turns the face too fast while
+        it brakes the ball (:func:`paddlecatch.planning.screen.lag_estimate`, at
+        ``LAG_SCREEN_SLACK`` past the bound; it never prunes one the rollout accepts):
+        done when the first whole rollouts fail, which is when it pays."""
+        if self._lag_pruned:
+            return
+        self._lag_pruned = True
+        bound = LAG_SCREEN_SLACK * self.system.planner.max_compliance_slip
+        lagging = lag_estimate(self.system, self.ball_ref) > bound
+        fails = self.problem.failures
+        fails["robust_to_contact_lag"] = (fails.get("robust_to_contact_lag", 0)
+                                          + int(np.sum(lagging & ~np.isinf(self.kappa))))
+        self.kappa[lagging] = np.inf
 
     @property
     def spline(self) -> InterceptSpline:
@@ -206,11 +224,17 @@ class _Search:
             if start == SCREEN_STAGE2_AFTER:
                 # the first verified ones failed: the rest likely fail after the intercept
                 # too (stage 2 folds the wrist into the arm, whips, dips below the
-                # ground): screen their whole motion at the coarse step first
+                # ground, turns the face too fast): estimate the lag, then screen their
+                # whole motion at the coarse step first
+                self.prune_lagging()
                 rest = order[start:]
-                _, ok = self.rollout(rest, stage1_only=False, system=self.problem.screen_whole)
-                self.kappa[rest[~ok]] = np.inf  # the screen rejects them, as in evaluate()
-                order = np.r_[order[:start], rest[ok]]
+                rest = rest[~np.isinf(self.kappa[rest])]
+                if len(rest):
+                    _, ok = self.rollout(rest, stage1_only=False,
+                                         system=self.problem.screen_whole)
+                    self.kappa[rest[~ok]] = np.inf  # the screen rejects them, as evaluate()
+                    rest = rest[ok]
+                order = np.r_[order[:start], rest]
                 if start >= len(order):
                     break
             rows = order[start:start + LAZY_BATCH]
@@ -298,6 +322,7 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
         plan, tried = search.lazy_stage2()
         if plan is None and np.isnan(search.kappa).any():  # never call unreachable on a shortcut
+            search.prune_lagging()
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
             plan, more = search.lazy_stage2()
             tried += more

@@ -18,8 +18,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
+from paddlecatch.control import kernels as K
 from paddlecatch.control.references import InterceptSpline
 from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.candidates import (
@@ -41,7 +42,7 @@ PARTIAL_SCREEN_LIMIT_SLACK = 1.0
 # follow-through (10 do at 0.1 s); the 1 ms rollout that verifies the choice unrolls all of it.
 PARTIAL_SCREEN_FOLLOW = 0.2  # s
 SCREEN_SPEED_SLACK = 1.1  # the screen's joint speed bound, in the planner's
-SCREEN_CLEARANCE_SLACK = 0.01  # m the screen's clearances may fall below the planner's (to 0)
+SCREEN_CLEARANCE_SLACK = 0.002  # m the screen's clearances may fall below the planner's (to 0)
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
@@ -74,7 +75,7 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT,
         contact_normal_error=p.contact_normal_error * SCREEN_TRACK_SLACK,
         min_disc_clearance=p.min_disc_clearance - 0.005,
         # a screen of stage 2 only rejects gross failures too: speed 10 % over, clearances
-        # 1 cm under (the paddle moves a few cm per coarse step), and it leaves the
+        # 2 mm under (it samples the same motion, coarser), and it leaves the
         # ball's stickiness to the exact rollout
         max_speed_ratio=p.max_speed_ratio * SCREEN_SPEED_SLACK,
         ball_clearance=max(0.0, p.ball_clearance - SCREEN_CLEARANCE_SLACK),
@@ -256,3 +257,46 @@ class Prescreen:
     def keep(self, spline: InterceptSpline) -> np.ndarray:
         """(B,) the candidates whose estimates are within ``PRESCREEN_SLACK`` of the bound."""
         return np.max(self.ratios(spline), axis=0) <= self.bound
+
+
+LAG_SCREEN_DT = 0.004  # s: the step of the contact-lag estimate (its sum within ~5 % of 1 ms)
+LAG_SCREEN_SLACK = 1.3  # a candidate is unrolled unless its estimate is this far past the bound
+
+
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
+def _turning(t_c, slowdown, p_c, v_c, a_c, n_c, g_world, standoff, dt, f_min, max_rate, out):
+    """out (B,): the stage-2 sum |a_ref| * angle of the commanded normal, for a ball
+    on its planned stopping path (the feedback is then zero: the normal follows the
+    needed force, turning at most ``max_rate``), at step ``dt`` [s]."""
+    for b in prange(len(t_c)):
+        p_ref, v_ref, a_ref = np.empty(3), np.empty(3), np.empty(3)
+        p_d, v_d, n_d, w_d = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+        n_prev = n_c[b].copy()
+        total = 0.0
+        steps = int(np.ceil(slowdown[b] / dt))
+        for k in range(1, steps + 1):
+            t = t_c[b] + k * dt
+            K.stop_into(t, t_c[b], slowdown[b], p_c[b], v_c[b], a_c[b], p_ref, v_ref, a_ref)
+            K.decelerate_into(p_ref, v_ref, p_ref, v_ref, a_ref, n_c[b], n_prev, g_world,
+                              standoff, dt, 0.0, 0.0, f_min, 0.0, max_rate, p_d, v_d, n_d, w_d)
+            cos = n_d[0] * n_prev[0] + n_d[1] * n_prev[1] + n_d[2] * n_prev[2]
+            total += np.sqrt(a_ref[0] ** 2 + a_ref[1] ** 2 + a_ref[2] ** 2) * np.arccos(
+                min(max(cos, -1.0), 1.0))
+            n_prev[:] = n_d
+        out[b] = total
+
+
+def lag_estimate(system: CatchSystem, ball_ref) -> np.ndarray:
+    """(B,) the contact-lag slip [m/s] each candidate's stage 2 is expected to leave:
+    ``planner.contact_lag`` times its turning deceleration, estimated from the
+    stopping reference alone (``ball_ref``: a
+    :class:`paddlecatch.control.references.BallStopReference` batch), without
+    unrolling the arm. Within ~10 % of the rollouts' ``turning_deceleration``
+    (``tests/test_realtime.py``)."""
+    ctrl = system.controller
+    out = np.empty(len(ball_ref.t_c))
+    _turning(*(np.ascontiguousarray(x, dtype=float) for x in (
+        ball_ref.t_c, ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),
+        np.ascontiguousarray(system.physics.g_world), system.standoff, LAG_SCREEN_DT,
+        ctrl.force_floor, ctrl.max_normal_rate, out)
+    return system.planner.contact_lag * out

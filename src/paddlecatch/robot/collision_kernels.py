@@ -36,7 +36,7 @@ from numba import njit
 
 JIT = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": True}
 
-GOLDEN_ITERATIONS = 64  #: as in :mod:`paddlecatch.robot.proximity`
+GOLDEN_ITERATIONS = 36  #: as in :mod:`paddlecatch.robot.proximity`
 _EPS = 1e-300
 PARALLEL = 1e-12
 _BIG = 1e300  # "no pair yet": fastmath assumes no infinities, so not np.inf
@@ -293,9 +293,42 @@ def self_collision_clearance_capped(a_world, b_world, radius, pairs, p_disc, R_d
     falls below a threshold under ``cap`` pays for the near pairs alone."""
     C = radius.shape[0]
     bound = np.sqrt(disc_radius * disc_radius + 0.25 * disc_thickness * disc_thickness)
+    # one sphere around every part on the pairs' first side (the paddle side): an arm
+    # link (second side) farther than the cap from it is skipped with all its pairs
+    c0, c1, c2, n_pts = 0.0, 0.0, 0.0, 0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        if i == C:
+            c0, c1, c2, n_pts = c0 + p_disc[0], c1 + p_disc[1], c2 + p_disc[2], n_pts + 1
+        else:
+            c0 += a_world[i, 0] + b_world[i, 0]
+            c1 += a_world[i, 1] + b_world[i, 1]
+            c2 += a_world[i, 2] + b_world[i, 2]
+            n_pts += 2
+    centre = np.array([c0 / n_pts, c1 / n_pts, c2 / n_pts])
+    reach = 0.0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        if i == C:
+            e = np.sqrt((p_disc[0] - centre[0]) ** 2 + (p_disc[1] - centre[1]) ** 2
+                        + (p_disc[2] - centre[2]) ** 2) + bound
+        else:
+            e = max(np.sqrt((a_world[i, 0] - centre[0]) ** 2 + (a_world[i, 1] - centre[1]) ** 2
+                            + (a_world[i, 2] - centre[2]) ** 2),
+                    np.sqrt((b_world[i, 0] - centre[0]) ** 2 + (b_world[i, 1] - centre[1]) ** 2
+                            + (b_world[i, 2] - centre[2]) ** 2)) + radius[i]
+        reach = max(reach, e)
+    far = np.zeros(C + 1, dtype=np.bool_)
+    for k in range(pairs.shape[0]):
+        j = pairs[k, 1]
+        if j < C:
+            _, d_link = point_segment_closest(centre, a_world[j], b_world[j])
+            far[j] = d_link - radius[j] - reach >= cap
     worst = cap
     for k in range(pairs.shape[0]):
         i, j = pairs[k, 0], pairs[k, 1]
+        if far[j]:
+            continue
         if i == C or j == C:
             m = j if i == C else i
             _, d_centre = point_segment_closest(p_disc, a_world[m], b_world[m])

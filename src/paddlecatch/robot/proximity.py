@@ -19,7 +19,7 @@ import numpy as np
 
 from paddlecatch.ball.physics import Disc, closest_point_on_disc
 
-GOLDEN_ITERATIONS = 64  #: golden-section steps of the segment-disc search (0.618^64 ~ 4e-14)
+GOLDEN_ITERATIONS = 36  #: golden-section steps of the segment-disc search (0.618^36 ~ 3e-8 of the segment)
 _EPS = 1e-300  # a squared length below this is a point
 PARALLEL = 1e-12  #: sin^2 of the angle below which two segments count as parallel
 
