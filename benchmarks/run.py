@@ -90,7 +90,7 @@ def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
     for name, _, _ in named:
         rows.append(_row(name, [f[0] for f in fast[name]], [f[0] for f in full[name]],
                          [agrees(full[name][0][1], fast[name][0][1])]))
-    for throws in ("human", "gentle"):
+    for throws in ("human", "gentle", "toss"):
         scs = [get_scenario("random", seed, throws) for seed in range(n_random)]
         systems = [with_start_pose(base, sc) for sc in scs]
         fast = [[timed(plan_realtime, sy, sc.initial_state()) for sy, sc in zip(systems, scs)]

@@ -105,6 +105,10 @@ def crosscheck_block(results: list[dict]) -> dict:
     }
 
 
+PER_THROW = ("seed", "outcome", "reason", "contacts", "bounces", "mismatch", "offset",
+             "planning_ms", "limits")  # report.json per_throw: each throw's figures (SI)
+
+
 def _stats(values: list[float]) -> dict | None:
     vals = np.array([v for v in values if v is not None], dtype=float)
     if not len(vals):
@@ -154,6 +158,7 @@ def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = 
         "planning_ms": _stats([r["planning_ms"] for r in results]),
         "failures": [{"seed": r["seed"], "outcome": r["outcome"], "reason": r["reason"]}
                      for r in results if r["outcome"] != "caught"],
+        "per_throw": [{k: r[k] for k in PER_THROW if k in r} for r in results],
         "wall_s": time.perf_counter() - start,
     }
     if crosscheck:

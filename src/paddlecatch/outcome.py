@@ -109,21 +109,21 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
     dt = ep.system.physics.dt
     first = first_contact_index(ep)
     touches = body_touches(ep)
+    runs = [] if first is None else [r for r in contact_runs(ep.contact, dt, ep.paddle_event)
+                                     if r[1] >= first]
+    details = {"contacts": len(runs)}  # whatever the outcome: a still paddle can be touched
     if len(touches) and (first is None or touches[0] < first):
         # what happened, whatever the plan: a ball the arm could not intercept still hits it
         row = int(touches[0])
         unplanned = "" if ep.plan.plan is not None else (
             f" ({'infeasible' if ep.plan.infeasible else 'unreachable'}: {ep.plan.reason})")
         return ("blocked", f"the ball struck {part_name(ep, row)} at t = {ep.t[row]:.3f} s "
-                f"before it reached the paddle{unplanned}", {})
+                f"before it reached the paddle{unplanned}", details)
     if ep.plan.plan is None:
-        return ("infeasible" if ep.plan.infeasible else "unreachable"), ep.plan.reason, {}
+        return ("infeasible" if ep.plan.infeasible else "unreachable"), ep.plan.reason, details
     if first is None:
-        return "missed", "the ball never touched the paddle", {}
-    runs = contact_runs(ep.contact, dt, ep.paddle_event)
-    runs = [r for r in runs if r[1] >= first]
+        return "missed", "the ball never touched the paddle", details
     ground_after = np.flatnonzero(ep.ground_event[first:] != ContactEvent.NONE)
-    details = {"contacts": len(runs)}
     after = ep.system.controller.after
     let_go = after != "hold" and ep.arm_stopped_t is not None
     struck = [r for r in touches if r >= first and not (let_go and ep.t[r] > ep.arm_stopped_t)]

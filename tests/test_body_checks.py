@@ -1,0 +1,123 @@
+"""The planner keeps the robot's body out of the ball's way, out of itself and above the
+ground; the episode and MuJoCo agree on what happens when it cannot."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from paddlecatch.ball.scenarios import Scenario
+from paddlecatch.ball.state import BallState
+from paddlecatch.episode import run_episode
+from paddlecatch.outcome import classify, summarize
+from paddlecatch.planning.fast_rollout import fast_rollout
+from paddlecatch.planning.intercept import accept
+from paddlecatch.planning.realtime import plan_realtime
+from paddlecatch.robot.collision import capsules_world
+from paddlecatch.world_step import body_at
+
+FOLDED = np.array([0.0, -np.pi / 4, 0.0, -3.0, 0.0, 0.0, np.pi / 4])  # the disc inside link3
+
+
+def _throw_at(system, part: str, speed: float = 3.0):
+    """A level throw from +y at the middle of ``part`` (the arm at its start pose)."""
+    cm = system.collision
+    a, b = (x[0] for x in capsules_world(cm, system.q_start[None]))
+    i = cm.index(part)
+    target = 0.5 * (a[i] + b[i])
+    v0 = np.array([0.0, -speed, 0.0])
+    return BallState.at(target - v0 * 0.3 + np.array([0.0, 0.0, 0.5 * 9.81 * 0.09]), v0)
+
+
+def test_the_planner_rejects_a_path_through_the_arm(system):
+    """A ball thrown at link 3: no accepted intercept lets the ball reach the arm first,
+    and an episode where it does is ``blocked`` by the link it strikes."""
+    ball = _throw_at(system, "panda_link3")
+    plan = plan_realtime(system, ball)
+    # the straight throw passes the arm before any intercept would meet it: every later
+    # candidate has link 3 in the ball's path
+    assert plan.plan is None
+    assert "ball's path" in plan.reason or "clear_of_ball_path" in plan.reason
+    ep = run_episode(system, Scenario("at-link3", "", tuple(ball.p_world), tuple(ball.v_world)))
+    outcome, reason, _ = classify(ep)
+    assert outcome == "blocked" and "panda_link3" in reason
+    assert summarize(ep)["body_contact"]["part"] == "panda_link3"
+
+
+def test_the_rollout_measures_the_ball_path_the_arm_blocks(system):
+    """The same candidates unrolled with and without the ball's path: only with it do they
+    fail ``clear_of_ball_path``, and their clearance is below the planner's."""
+    from paddlecatch.ball.kernels import predict_flight_fast
+    from paddlecatch.planning.candidates import make_candidates, references
+
+    ball = _throw_at(system, "panda_link3")
+    path = predict_flight_fast(ball, system.planner.horizon, system.physics)
+    cands = make_candidates(system, path, 0.0, 0.0).candidates
+    tip = system.robot.tip_pose(system.q_start)
+    spline, ball_ref = references(system, cands, 0.0, tip.p_world_tip, tip.n_world)
+    blind = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref)
+    seeing = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref,
+                          ball_path=path)
+    assert np.all(np.isinf(blind.min_ball_clearance))
+    assert not accept(system, seeing)["clear_of_ball_path"].any()
+    assert np.all(seeing.min_ball_clearance < system.planner.ball_clearance)
+
+
+def test_a_self_colliding_motion_is_rejected(system):
+    """A rollout that starts with the paddle folded into link 3 records the overlap, and
+    the planner rejects it; from the ready pose the same check passes."""
+    from paddlecatch.planning.candidates import make_candidates, references
+    from paddlecatch.ball.kernels import predict_flight_fast
+    from paddlecatch.ball.scenarios import get_scenario
+
+    ball = get_scenario("drop-down").initial_state()
+    path = predict_flight_fast(ball, system.planner.horizon, system.physics)
+    cands = make_candidates(system, path, 0.0, 0.0).candidates
+    tip = system.robot.tip_pose(system.q_start)
+    spline, ball_ref = references(system, cands, 0.0, tip.p_world_tip, tip.n_world)
+    ready = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref)
+    assert accept(system, ready)["no_self_collision"].any()
+    folded = fast_rollout(system, FOLDED, 0.0, cands.face, spline, ball_ref)
+    assert np.all(folded.min_self_clearance < 0.0)
+    assert not accept(system, folded)["no_self_collision"].any()
+
+
+def test_a_motion_below_the_ground_is_rejected(system):
+    low = np.array([0.0, 1.4, 0.0, -0.5, 0.0, np.pi / 2, np.pi / 4])  # the disc's rim below z = 0
+    from paddlecatch.ball.kernels import predict_flight_fast
+    from paddlecatch.ball.scenarios import get_scenario
+    from paddlecatch.planning.candidates import make_candidates, references
+
+    ball = get_scenario("drop-down").initial_state()
+    path = predict_flight_fast(ball, system.planner.horizon, system.physics)
+    cands = make_candidates(system, path, 0.0, 0.0).candidates
+    tip = system.robot.tip_pose(system.q_start)
+    spline, ball_ref = references(system, cands, 0.0, tip.p_world_tip, tip.n_world)
+    result = fast_rollout(system, low, 0.0, cands.face, spline, ball_ref)
+    assert np.all(result.min_robot_height < 0.0)
+    assert not accept(system, result)["robot_above_ground"].any()
+
+
+def test_the_ideal_arm_stays_in_its_joint_range_and_below_10x_speed(system):
+    """Over the demos and human-like throws the ideal arm's accepted motions, as run,
+    keep every joint inside Franka's range and under 10x its velocity limit."""
+    from paddlecatch.ball.scenarios import NAMED_SCENARIOS, get_scenario
+    from paddlecatch.episode import with_start_pose
+
+    lim = system.profile.limits
+    for sc in [*NAMED_SCENARIOS.values(), *(get_scenario("random", s, "toss") for s in range(6))]:
+        ep = run_episode(system, sc)
+        assert np.all(ep.q >= lim.q_min - 1e-9) and np.all(ep.q <= lim.q_max + 1e-9), sc.name
+        assert np.all(np.abs(ep.dq) <= 10.0 * lim.dq_max * (1 + 1e-9)), sc.name
+
+
+@pytest.mark.parametrize("throws", ["toss", "gentle"])
+def test_contacts_and_bounces_agree_over_an_evaluation(throws):
+    from paddlecatch.evaluate import evaluate
+
+    report = evaluate(n=6, seed=0, jobs=2, throws=throws)
+    assert len(report["per_throw"]) == 6
+    for row in report["per_throw"]:
+        assert row["bounces"] <= row["contacts"], row
+        if row["outcome"] == "caught":
+            assert row["bounces"] <= row["contacts"] - 1, row
