@@ -140,3 +140,14 @@ def test_unknown_distribution_lists_the_valid_ones():
     assert list(THROW_DISTRIBUTIONS) == ["human", "gentle", "toss"]
     with pytest.raises(ConfigError, match="human, gentle, toss"):
         get_scenario("random", 0, "bogus")
+
+
+def test_gentle_lobs_start_clear_of_the_robot():
+    """The thrower's hand never holds the ball inside the arm (paddle-up pose)."""
+    from paddlecatch.ball.scenarios import PADDLE_UP_POSE, GentleThrows
+    from paddlecatch.robot.clearance import ball_gap
+
+    dist = GentleThrows()
+    for seed in range(300):
+        sc = dist.sample(seed)
+        assert ball_gap(sc.p_world, PADDLE_UP_POSE, 0.0335)[0] >= dist.hand_clearance, seed

@@ -25,12 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from paddlecatch.ball.physics import (
-    ContactEvent,
-    Disc,
-    closest_point_on_disc,
-    closest_point_on_segment,
-)
+from paddlecatch.ball.physics import ContactEvent
 from paddlecatch.ball.scenarios import Scenario
 from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
@@ -41,6 +36,7 @@ from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.intercept import PlanResult
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
+from paddlecatch.robot.clearance import ball_gap
 from paddlecatch.world_step import body_at, exact_body_step, world_step
 
 NO_PLAN_DURATION = 2.5
@@ -182,20 +178,8 @@ def check_start(system: CatchSystem, scenario: Scenario) -> None:
         ScenarioError: naming the part the ball touches and the gap [m].
     """
     system = with_start_pose(system, scenario)
-    p_ball, r = np.asarray(scenario.p_world, float), system.physics.ball_radius
-    hulls, cm = system.hulls, system.collision
-    hulls.pose(system.q_start)
-    a, b = body_at(system, system.q_start)
-    arm = system.arm_at(system.q_start)
-    paddle = system.robot.paddle
-    disc = Disc(arm.p_world_tip[0], arm.R_world_face[0], np.zeros(3), np.zeros(3),
-                paddle.radius, paddle.thickness, paddle.restitution, paddle.friction)
-    gaps = {"paddle_disc": closest_point_on_disc(p_ball, disc)[2] - r}
-    for i, name in enumerate(cm.names):
-        s_point, _ = closest_point_on_segment(p_ball, a[i], b[i])
-        if np.linalg.norm(p_ball - s_point) - cm.radius[i] - r <= 0.0:  # near: ask the part
-            gaps[name] = hulls.sphere_contact(i, p_ball, r)[0]
-    part, gap = min(gaps.items(), key=lambda item: item[1])
+    gap, part = ball_gap(scenario.p_world, system.q_start, system.physics.ball_radius,
+                         system.robot.paddle)
     if gap <= 0.0:
         raise ScenarioError(
             "ball.p_world", f"the ball starts {'inside' if gap < -1e-9 else 'touching'} "

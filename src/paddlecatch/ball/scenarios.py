@@ -168,7 +168,9 @@ class GentleThrows:
     face, lobs the ball to a point within ``target_radius`` of the face centre
     with a flight time in ``flight_time_range``; the initial velocity is the
     ballistic one. Draws are repeated until the release point and the whole
-    path up to the face lie inside the workspace hemisphere (``workspace_radius``).
+    path up to the face lie inside the workspace hemisphere (``workspace_radius``)
+    and the hand holds the ball at least ``hand_clearance`` clear of the robot
+    standing paddle-up (a hand cannot hold a ball inside the arm).
     The ball starts above the face and outside the disc, so it meets the face
     from above. The arm starts paddle-up.
 
@@ -178,6 +180,7 @@ class GentleThrows:
         flight_time_range: time from release to the face [s].
         target_radius: landing point's largest distance from the face centre [m].
         workspace_radius: the path stays within this distance of the base [m].
+        hand_clearance: the released ball's smallest gap to the robot [m].
     """
 
     distance_range: tuple[float, float] = (0.15, 0.3)
@@ -185,9 +188,12 @@ class GentleThrows:
     flight_time_range: tuple[float, float] = (0.2, 0.35)
     target_radius: float = 0.03
     workspace_radius: float = 0.8
+    hand_clearance: float = 0.02
 
     def sample(self, seed: int, gravity: float = 9.81) -> Scenario:
         """The gentle lob of ``seed`` (reproducible)."""
+        from paddlecatch.robot.clearance import ball_gap  # the robot's geometry, when sampled
+
         rng = _rng(seed)
         ux, uy, uz = PADDLE_UP_TIP_WORLD
         z_face = uz + 0.0335 + 0.0075  # ball centre resting on the face
@@ -202,7 +208,8 @@ class GentleThrows:
             v0 = (target - p0 - 0.5 * g * flight**2) / flight
             t = np.linspace(0.0, flight, 50)[:, None]
             path = p0 + v0 * t + 0.5 * g * t**2
-            if np.all(np.linalg.norm(path, axis=1) <= self.workspace_radius):
+            if (np.all(np.linalg.norm(path, axis=1) <= self.workspace_radius)
+                    and ball_gap(p0, PADDLE_UP_POSE, 0.0335)[0] >= self.hand_clearance):
                 break
         return Scenario(
             RANDOM, f"random gentle lob, seed {seed}", tuple(float(v) for v in p0),
