@@ -58,6 +58,9 @@ SELF_DISTANCE_MAX = 0.005  # m: self distances are measured up to this (closer p
 DISC_DISTANCE_MAX = 0.01  # m: the ball-disc gap is measured up to this (+inf beyond)
 NOT_CAUGHT = ("dropped", "missed", "unreachable", "infeasible")  # one agreement class
 AUTO = "auto"
+#: the paddle side's bodies: their overlaps with the arm are the paddle's penetrations
+PADDLE_SIDE = ("panda_hand", "panda_leftfinger", "panda_rightfinger", "paddle_handle",
+               "paddle_tip")
 
 
 def outcome_class(outcome: str) -> str:
@@ -159,6 +162,9 @@ class Clearance(NamedTuple):
             ``SELF_DISTANCE_MAX`` [m].
         min_robot_height: lowest point of the moving robot geoms [m] (< 0: below
             the floor); lowest_body, lowest_t: which and when.
+        max_paddle_penetration: the same as ``max_self_penetration`` over the
+            pairs with a part of the paddle side (hand, fingers, handle, disc)
+            against the arm [m]; paddle_pair: their bodies.
     """
 
     max_self_penetration: float
@@ -168,6 +174,8 @@ class Clearance(NamedTuple):
     min_robot_height: float
     lowest_body: str
     lowest_t: float
+    max_paddle_penetration: float = 0.0
+    paddle_pair: tuple = ()
 
 
 def arm_clearance(world: MujocoWorld, t: np.ndarray, q: np.ndarray) -> Clearance:
@@ -193,15 +201,20 @@ def arm_clearance(world: MujocoWorld, t: np.ndarray, q: np.ndarray) -> Clearance
     gap = np.linalg.norm(xpos[:, pairs[:, 0]] - xpos[:, pairs[:, 1]], axis=2)
     near = gap < m.geom_rbound[pairs[:, 0]] + m.geom_rbound[pairs[:, 1]] + SELF_DISTANCE_MAX
     best = (SELF_DISTANCE_MAX, (), None)
+    paddle = (SELF_DISTANCE_MAX, ())
     for k in np.flatnonzero(near.any(axis=1)):
         d.qpos[world.arm_qpos] = q[k]
         mujoco.mj_kinematics(m, d)
         for a, b in pairs[near[k]]:
             dist = mujoco.mj_geomDistance(m, d, a, b, SELF_DISTANCE_MAX, None)
+            bodies = (world.geom_body[a], world.geom_body[b])
             if dist < best[0]:
-                best = (dist, (world.geom_body[a], world.geom_body[b]), float(t[k]))
+                best = (dist, bodies, float(t[k]))
+            if dist < paddle[0] and (bodies[0] in PADDLE_SIDE) != (bodies[1] in PADDLE_SIDE):
+                paddle = (dist, bodies)
     return Clearance(max(0.0, -best[0]), float(best[0]), best[1], best[2],
-                     float(low[k_low, i_low]), world.geom_body[moving[i_low]], float(t[k_low]))
+                     float(low[k_low, i_low]), world.geom_body[moving[i_low]], float(t[k_low]),
+                     max(0.0, -paddle[0]), paddle[1])
 
 
 @dataclass(frozen=True)
@@ -221,6 +234,8 @@ class CrosscheckResult:
             penetration_body: which.
         max_self_penetration: deepest overlap of non-adjacent robot geoms [m];
             self_pair: their bodies; min_self_distance: [m] (capped at 5 mm).
+        max_paddle_penetration: the same between the paddle side (hand,
+            fingers, handle, disc) and the arm [m]; paddle_pair: their bodies.
         min_robot_height: lowest point of the moving robot geoms [m]; lowest_body.
         end_speed: ball speed relative to the paddle at the end [m/s];
             end_acceleration: its tangential relative acceleration over the
@@ -257,6 +272,8 @@ class CrosscheckResult:
     program_bounces: int | None
     agrees: bool
     wall_s: float
+    max_paddle_penetration: float = 0.0
+    paddle_pair: tuple = ()
 
     @property
     def first_contact_dt(self) -> float | None:
@@ -268,6 +285,7 @@ class CrosscheckResult:
     def as_dict(self) -> dict:
         out = dataclasses.asdict(self)
         out["touched"], out["self_pair"] = list(self.touched), list(self.self_pair)
+        out["paddle_pair"] = list(self.paddle_pair)
         out["first_contact_dt"] = self.first_contact_dt
         out["program_class"], out["mujoco_class"] = (outcome_class(self.program_outcome),
                                                      outcome_class(self.outcome))
@@ -331,7 +349,9 @@ def classify_trace(trace: Trace, physics: PhysicsConfig, after: str,
     first = _first(np.flatnonzero(touching))
     details["first"] = first
     robot = trace.touches[0] if trace.touches else None
-    if robot is not None and (first is None or robot[0] < first):
+    landed = _first(np.flatnonzero(floor))
+    if (robot is not None and (landed is None or robot[0] < landed)
+            and (first is None or robot[0] < first)):  # as the program: before paddle or floor
         return "blocked", f"the ball struck {robot[1]} at t = {t[robot[0]]:.3f} s before the paddle", details
     if first is None:
         return "missed", "the ball never touched the paddle", details
@@ -418,6 +438,8 @@ def crosscheck_arrays(t, q, dq, p_ball0, v_ball0, w_ball0, physics: PhysicsConfi
         max_ball_penetration=float(trace.max_penetration[0]),
         penetration_body=trace.max_penetration[1],
         max_self_penetration=clearance.max_self_penetration, self_pair=clearance.self_pair,
+        max_paddle_penetration=clearance.max_paddle_penetration,
+        paddle_pair=clearance.paddle_pair,
         min_self_distance=clearance.min_self_distance,
         min_robot_height=clearance.min_robot_height, lowest_body=clearance.lowest_body,
         end_speed=speed, end_acceleration=accel,

@@ -96,6 +96,8 @@ def crosscheck_block(results: list[dict]) -> dict:
         "confusion": {k: dict(sorted(v.items())) for k, v in sorted(confusion.items())},
         "caught_max_ball_penetration": _worst(c["max_ball_penetration"] for c in caught),
         "caught_max_self_penetration": _worst(c["max_self_penetration"] for c in caught),
+        "caught_max_paddle_penetration": _worst(c.get("max_paddle_penetration", 0.0)
+                                                for c in caught),
         "caught_min_robot_height": min((c["min_robot_height"] for c in caught), default=None),
         "max_first_contact_dt": _worst(abs(c["first_contact_dt"]) for _, c in checks
                                        if c["first_contact_dt"] is not None),
@@ -226,7 +228,8 @@ def format_crosscheck_block(c: dict) -> list[str]:
     for program, row in c["confusion"].items():
         lines.append(f"  {program:<20}" + ", ".join(f"{k} {v}" for k, v in row.items()))
     lines.append(f"  over the caught: ball penetration <= {_mm(c['caught_max_ball_penetration'])}, "
-                 f"self penetration <= {_mm(c['caught_max_self_penetration'])}, lowest robot "
+                 f"paddle side into the arm <= {_mm(c.get('caught_max_paddle_penetration'))}, "
+                 f"any self penetration <= {_mm(c['caught_max_self_penetration'])}, lowest robot "
                  f"point {_mm(c['caught_min_robot_height'])}")
     if c["max_first_contact_dt"] is not None:
         lines.append(f"  first contact times differ by <= {1e3 * c['max_first_contact_dt']:.0f} ms")

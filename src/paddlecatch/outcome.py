@@ -6,7 +6,9 @@ Outcomes:
 * ``infeasible``: (``panda`` profile) the ideal arm could catch it, but not within
   Franka's limits (the reason names the binding limit);
 * ``blocked``: the ball struck another part of the robot (a link, the hand, a
-  finger, the handle) before it reached the paddle; the reason names the part
+  finger, the handle) before it reached the paddle or the ground (a ball that
+  lands and then rolls into the base is a throw lost on the ground, not a
+  blocked one); the reason names the part
   (and, when no intercept was planned, why: a throw the planner rejects still
   hits the arm waiting for it);
 * ``missed``: a plan existed but the ball never touched the paddle;
@@ -112,7 +114,9 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
     runs = [] if first is None else [r for r in contact_runs(ep.contact, dt, ep.paddle_event)
                                      if r[1] >= first]
     details = {"contacts": len(runs)}  # whatever the outcome: a still paddle can be touched
-    if len(touches) and (first is None or touches[0] < first):
+    grounded = np.flatnonzero(np.asarray(ep.ground_event) != ContactEvent.NONE)
+    landed = int(grounded[0]) if len(grounded) else len(ep.t)  # a throw on the ground is lost
+    if len(touches) and touches[0] < landed and (first is None or touches[0] < first):
         # what happened, whatever the plan: a ball the arm could not intercept still hits it
         row = int(touches[0])
         unplanned = "" if ep.plan.plan is not None else (
