@@ -68,8 +68,11 @@ def format_crosscheck(r: dict) -> str:
         lines.append(f"MuJoCo reason   {r['reason']}")
     body = f" ({r['penetration_body']})" if r["penetration_body"] else ""
     pair = f" ({' / '.join(r['self_pair'])})" if r["max_self_penetration"] > 0 else ""
+    paddle = r.get("max_paddle_penetration", 0.0)
+    ppair = f" ({' / '.join(r['paddle_pair'])})" if paddle > 0 else ""
     lines.append(f"penetration     ball into robot {1e3 * r['max_ball_penetration']:.1f} mm{body}, "
-                 f"robot self {1e3 * r['max_self_penetration']:.1f} mm{pair}")
+                 f"paddle side into the arm {1e3 * paddle:.1f} mm{ppair}, "
+                 f"arm self {1e3 * r['max_self_penetration']:.1f} mm{pair}")
     lines.append(f"lowest point    {1e3 * r['min_robot_height']:.1f} mm above the floor "
                  f"({r['lowest_body']})")
     cls = f"{r['program_class']} / {r['mujoco_class']}"
