@@ -42,7 +42,6 @@ from paddlecatch.planning.intercept import plan_intercept
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.rollout import rollout, rollout_each
 
-
 REPORT_DEMOS = ("drop-down", "side", "other-side")  # the numpy loop takes ~1 min each
 
 

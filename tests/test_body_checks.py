@@ -1,7 +1,6 @@
 """The planner keeps the robot's body out of the ball's way, out of itself and above the
 ground; the episode and MuJoCo agree on what happens when it cannot."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -14,7 +13,6 @@ from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import accept
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.robot.collision import capsules_world
-from paddlecatch.world_step import body_at
 
 FOLDED = np.array([0.0, -np.pi / 4, 0.0, -3.0, 0.0, 0.0, np.pi / 4])  # the disc inside link3
 
@@ -66,9 +64,9 @@ def test_the_rollout_measures_the_ball_path_the_arm_blocks(system):
 def test_a_self_colliding_motion_is_rejected(system):
     """A rollout that starts with the paddle folded into link 3 records the overlap, and
     the planner rejects it; from the ready pose the same check passes."""
-    from paddlecatch.planning.candidates import make_candidates, references
     from paddlecatch.ball.kernels import predict_flight_fast
     from paddlecatch.ball.scenarios import get_scenario
+    from paddlecatch.planning.candidates import make_candidates, references
 
     ball = get_scenario("drop-down").initial_state()
     path = predict_flight_fast(ball, system.planner.horizon, system.physics)
@@ -102,7 +100,6 @@ def test_the_ideal_arm_stays_in_its_joint_range_and_below_10x_speed(system):
     """Over the demos and human-like throws the ideal arm's accepted motions, as run,
     keep every joint inside Franka's range and under 10x its velocity limit."""
     from paddlecatch.ball.scenarios import NAMED_SCENARIOS, get_scenario
-    from paddlecatch.episode import with_start_pose
 
     lim = system.profile.limits
     for sc in [*NAMED_SCENARIOS.values(), *(get_scenario("random", s, "toss") for s in range(6))]:

@@ -64,9 +64,8 @@ def test_bad_gains_are_rejected():
 
 def test_a_joint_near_its_bound_gives_way_to_the_others():
     from paddlecatch.control.solve import MIN_LIMIT_WEIGHT, limit_weights
-    from paddlecatch.robot.limits import FRANKA_PANDA_LIMITS as LIM
-
     from paddlecatch.planning.system import CatchSystem
+    from paddlecatch.robot.limits import FRANKA_PANDA_LIMITS as LIM
 
     system = CatchSystem()
     q = system.q_start.copy()

@@ -18,7 +18,12 @@ from paddlecatch.robot.paddle import PaddleGeometry
 mujoco = pytest.importorskip("mujoco")
 
 from paddlecatch.crosscheck import (  # noqa: E402  (after the importorskip)
-    crosscheck_arrays, crosscheck_episode, crosscheck_run, outcome_class, replay, run_parameters,
+    crosscheck_arrays,
+    crosscheck_episode,
+    crosscheck_run,
+    outcome_class,
+    replay,
+    run_parameters,
 )
 from paddlecatch.mujoco_world import build_world, world_for  # noqa: E402
 

@@ -1,6 +1,7 @@
 """The compiled fast path agrees with the numpy reference code."""
 
 import dataclasses
+
 import numpy as np
 import pytest
 
@@ -17,7 +18,12 @@ from paddlecatch.control.references import (
     decelerate_reference,
 )
 from paddlecatch.control.tracking import track_step
-from paddlecatch.planning.candidates import choose_slowdown, make_candidates, references, stop_path_ok
+from paddlecatch.planning.candidates import (
+    choose_slowdown,
+    make_candidates,
+    references,
+    stop_path_ok,
+)
 from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.rollout import rollout
 
@@ -173,7 +179,7 @@ def test_world_step_is_arm_kinematics_then_ball_step(system):
     both (a ball resting on the face, so the paddle branch runs; one touching
     panda_link3, so the body branch runs; one in flight)."""
     from paddlecatch.ball.kernels import step_ball_fast
-    from paddlecatch.ball.physics import Body, ContactEvent, Disc
+    from paddlecatch.ball.physics import Body, Disc
     from paddlecatch.ball.state import BallState
     from paddlecatch.robot.collision import capsules_world, joint_frames
     from paddlecatch.world_step import body_at, world_step

@@ -1,7 +1,6 @@
 """The real-time planner chooses the exhaustive search's intercept (not timed)."""
 
 import numpy as np
-
 import pytest
 
 from paddlecatch.ball.scenarios import NAMED_SCENARIOS, get_scenario
@@ -56,8 +55,8 @@ def test_best_partial_match_agrees_with_the_exhaustive_partial_search(panda_syst
 
 def test_prescreen_never_prunes_a_candidate_the_limits_allow(panda_system):
     """Pruning keeps every candidate whose unrolled stage 1 is within the limits."""
-    from paddlecatch.planning.candidates import make_candidates, references
     from paddlecatch.ball.kernels import predict_flight_fast
+    from paddlecatch.planning.candidates import make_candidates, references
     from paddlecatch.planning.intercept import within_limits
     for name in ("gentle-toss", "short-drop", "hand-off"):
         sc = NAMED_SCENARIOS[name]

@@ -149,8 +149,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _resolve_scenario(args):
-    from paddlecatch.scenario_file import ScenarioSpec, load_scenario_file
     from paddlecatch.exceptions import ScenarioError
+    from paddlecatch.scenario_file import ScenarioSpec, load_scenario_file
 
     if args.scenario_file is not None:
         if args.scenario is not None:
@@ -168,9 +168,9 @@ def _resolve_scenario(args):
 
 def cmd_run(args) -> int:
     from paddlecatch.configure import build_system
-    from paddlecatch.planning.realtime import plan_realtime
     from paddlecatch.episode import check_start, run_episode, with_start_pose
     from paddlecatch.outcome import summarize
+    from paddlecatch.planning.realtime import plan_realtime
     from paddlecatch.recording import save_episode
     from paddlecatch.report import format_summary
 

@@ -12,7 +12,6 @@ from paddlecatch.robot.model import RobotModel
 from paddlecatch.robot.paddle import PaddleGeometry
 from paddlecatch.robot.profiles import get_profile
 
-
 PANDA_APPROACH_FACTOR = 100.0  # stage 1 starts as soon as the plan is made (see PlannerConfig)
 
 

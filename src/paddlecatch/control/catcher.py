@@ -24,9 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from paddlecatch.ball.params import PhysicsConfig
-from paddlecatch.control.config import ControllerConfig
-from paddlecatch.control.phases import Phase
 from paddlecatch.control import kernels as K
+from paddlecatch.control.config import ControllerConfig
+from paddlecatch.control.limiter import JointLimiter
+from paddlecatch.control.phases import Phase
 from paddlecatch.control.references import (
     BallStopReference,
     InterceptSpline,
@@ -35,7 +36,6 @@ from paddlecatch.control.references import (
     normalize,
 )
 from paddlecatch.control.splines import smoothstep7
-from paddlecatch.control.limiter import JointLimiter
 from paddlecatch.control.tracking import ArmKinematics
 from paddlecatch.robot.limits import FRANKA_PANDA_LIMITS
 

@@ -28,6 +28,7 @@ from numba import njit
 from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
 
+
 @dataclass(frozen=True)
 class Capsule:
     """A capsule in some frame F.
