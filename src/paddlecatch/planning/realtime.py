@@ -500,6 +500,14 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
         screened = fast_rollout(screen, q0, t_now, cands.face, search.spline, search.ball_ref,
                                 stage1_only=True, rows=picks, **search.problem.path)
         picks = picks[passes(screen, screened, stage1_only=True)]
+        if len(picks):  # stage 2 too: the lag estimate, then the whole motion screened
+            ref = BallStopReference(*(x[picks] for x in search.ball_ref))
+            lag = lag_estimate(free, ref)
+            picks = picks[lag <= LAG_SCREEN_SLACK * free.planner.max_compliance_slip]
+        if len(picks):
+            whole = fast_rollout(screen, q0, t_now, cands.face, search.spline, search.ball_ref,
+                                 rows=picks, **search.problem.path)
+            picks = picks[passes(screen, whole)]
         for start in range(0, len(picks), LAZY_BATCH):
             rows = picks[start:start + LAZY_BATCH]
             rollout = fast_rollout(free, q0, t_now, cands.face, search.spline, search.ball_ref,
