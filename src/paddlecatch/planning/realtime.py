@@ -500,15 +500,17 @@ def binding_limit(system: CatchSystem, ball: BallState, t_now: float, q0: np.nda
         screened = fast_rollout(screen, q0, t_now, cands.face, search.spline, search.ball_ref,
                                 stage1_only=True, rows=picks, **search.problem.path)
         picks = picks[passes(screen, screened, stage1_only=True)]
-        if len(picks):  # stage 2 too: the lag estimate, then the whole motion screened
-            ref = BallStopReference(*(x[picks] for x in search.ball_ref))
-            lag = lag_estimate(free, ref)
-            picks = picks[lag <= LAG_SCREEN_SLACK * free.planner.max_compliance_slip]
-        if len(picks):
-            whole = fast_rollout(screen, q0, t_now, cands.face, search.spline, search.ball_ref,
-                                 rows=picks, **search.problem.path)
-            picks = picks[passes(screen, whole)]
         for start in range(0, len(picks), LAZY_BATCH):
+            if start == LAZY_BATCH:  # the first failed: screen the others' stage 2 first
+                rest = picks[start:]
+                ref = BallStopReference(*(x[rest] for x in search.ball_ref))
+                rest = rest[lag_estimate(free, ref)
+                            <= LAG_SCREEN_SLACK * free.planner.max_compliance_slip]
+                if len(rest):
+                    whole = fast_rollout(screen, q0, t_now, cands.face, search.spline,
+                                         search.ball_ref, rows=rest, **search.problem.path)
+                    rest = rest[passes(screen, whole)]
+                picks = np.r_[picks[:start], rest]
             rows = picks[start:start + LAZY_BATCH]
             rollout = fast_rollout(free, q0, t_now, cands.face, search.spline, search.ball_ref,
                                    rows=rows, **search.problem.path)
