@@ -42,6 +42,7 @@ PARTIAL_SCREEN_LIMIT_SLACK = 1.0
 # follow-through (10 do at 0.1 s); the 1 ms rollout that verifies the choice unrolls all of it.
 PARTIAL_SCREEN_FOLLOW = 0.2  # s
 SCREEN_SPEED_SLACK = 1.1  # the screen's joint speed bound, in the planner's
+SCREEN_COLLISION_STEPS = 2  # the screen checks the body every this many of its steps
 SCREEN_CLEARANCE_SLACK = 0.002  # m the screen's clearances may fall below the planner's (to 0)
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
@@ -81,7 +82,9 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT,
         ball_clearance=max(0.0, p.ball_clearance - SCREEN_CLEARANCE_SLACK),
         self_clearance=max(0.0, p.self_clearance - SCREEN_CLEARANCE_SLACK),
         min_robot_height=max(0.0, p.min_robot_height - SCREEN_CLEARANCE_SLACK),
-        normal_speed_margin=1e9)
+        normal_speed_margin=1e9,
+        # and checks the body every other coarse step (the exact rollout, every 4 ms)
+        collision_dt=max(p.collision_dt, SCREEN_COLLISION_STEPS * dt))
     screen = dataclasses.replace(
         system, physics=dataclasses.replace(system.physics, dt=dt), planner=planner,
         controller=dataclasses.replace(system.controller, gains=gains))
