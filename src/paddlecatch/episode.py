@@ -5,8 +5,12 @@ The loop, per 1 ms tick starting at t_k:
 1. the catcher turns (q_k, ball_k) into a joint velocity command dq_k;
 2. the arm integrates q_{k+1} = q_k + dq_k dt (the ideal robot);
 3. the paddle's pose at q_{k+1} and its velocity over the tick (mean linear
-   velocity (p_{k+1} - p_k) / dt, angular J_w(q_{k+1}) dq_k) go to the ball
-   engine, which advances the ball to t_{k+1}.
+   velocity (p_{k+1} - p_k) / dt, angular J_w(q_{k+1}) dq_k), and the rest of
+   the robot's body (its capsules, moving with their links), go to the ball
+   engine, which advances the ball to t_{k+1}; where a capsule is touched, the
+   step is redone against that part's exact geometry (its mesh's convex hull).
+
+A ball that starts inside or touching the robot is bad input (:func:`check_start`).
 
 When the catcher asks for it (``panda`` profile: the ball bounced or rolled off),
 the loop replans from the ball's state and the arm's motion at that tick and

@@ -179,7 +179,7 @@ def exact_body_step(system: CatchSystem, hulls, ball: BallState, q: np.ndarray,
             if gap > 0.0:
                 continue
             v_surface = body.v_a_world[i] + np.cross(body.w_world[i], c - body.a_world[i])
-            v, w, ev, _u = resolve_impact(v, w, n, v_surface, body.restitution, body.friction,
+            v, w, ev, _ = resolve_impact(v, w, n, v_surface, body.restitution, body.friction,
                                           cfg.stickiness, cfg)
             event = max(event, ev)
             if gap < deepest:
