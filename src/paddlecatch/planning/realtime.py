@@ -82,6 +82,7 @@ from paddlecatch.robot.model import TipPose
 from paddlecatch.robot.profiles import get_profile
 
 LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
+EAGER_LAG_CANDIDATES = 160  # up to this many candidates (a fast throw) the lag prune comes first
 WHOLE_SCREEN_DT = 0.005  # s: the step of that whole-motion screen
 SCREEN_STAGE2_AFTER = 2  # failed whole rollouts after which the rest are screened whole first
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
@@ -318,6 +319,8 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
                                  v0_tip=v0_tip, a0_tip=a0_tip)
         problem = _Problem(system, q0, t_now, cands, family, dq0, ddq0, path)
         search = _Search(problem)
+        if n <= EAGER_LAG_CANDIDATES:
+            search.prune_lagging()
         search.coarse_to_fine(strides, keep, np.zeros(n))
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
         plan, tried = search.lazy_stage2()
