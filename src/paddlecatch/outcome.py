@@ -20,7 +20,8 @@ Outcomes:
   ball creeping down a face tilted by 0.05 deg gathers 8.6 mm/s^2 and would
   roll off within seconds). ``contacts`` counts the separate touches: a
   separation of more than 20 ms, or a bounce, ends one, so a caught ball's
-  ``bounces`` is always ``contacts - 1`` (1 contact: a clean catch);
+  ``bounces`` is at most ``contacts - 1`` (a touch can also end with the ball
+  lifting off the face; 1 contact: a clean catch, no bounce);
 * ``released``: with ``after`` = drop / roll / toss, the ball was brought to rest
   on the paddle and then let go as asked;
 * ``dropped``: anything else after a first contact (the reason says what).

@@ -266,8 +266,8 @@ class Catcher:
         bounce - and, once the ball rests on it, the face itself - takes some of
         it away. All of it slowly (gain ``SETTLE_GAIN``), at the height the face
         had. Once the ball rests on the face (slower than ``level_speed``) and the
-        face is level (within the controller's ``level_tilt``, as after any catch) for ``level_hold``, the arm
-        stops."""
+        face is level (within the controller's ``level_tilt``, as after any catch)
+        for ``level_hold``, the arm stops."""
         if self._settle_z is None:
             self._settle_z = float(arm.p_world_tip[0, 2])
         ctrl = self.controller

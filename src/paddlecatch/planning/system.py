@@ -49,9 +49,9 @@ class CatchSystem:
     def hulls(self):
         """The parts' exact geometry (:class:`paddlecatch.robot.hulls.RobotHulls`), which
         decides a contact that a capsule reports (built when first needed)."""
-        from paddlecatch.robot.hulls import RobotHulls
+        from paddlecatch.robot.hulls import hulls_for
 
-        return RobotHulls(self.robot, self.collision)
+        return hulls_for(self.robot.paddle)
 
     @cached_property
     def length_scale(self) -> float:

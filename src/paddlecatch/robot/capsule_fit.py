@@ -63,17 +63,6 @@ def point_segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) ->
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _volume_at(s, d2, r):
-    """Volume [m^3] of the shortest capsule of radius r around the line (N,) s, d^2."""
-    t0, t1 = np.inf, -np.inf
-    for i in range(s.shape[0]):
-        h = np.sqrt(max(r * r - d2[i], 0.0))
-        t0 = min(t0, s[i] + h)
-        t1 = max(t1, s[i] - h)
-    return np.pi * r * r * max(t1 - t0, 0.0) + 4.0 / 3.0 * np.pi * r * r * r
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def _extent(s, d2, r):
     """Shortest segment [t0, t1] along the line for radius r [m]."""
     t0, t1 = np.inf, -np.inf
@@ -82,6 +71,13 @@ def _extent(s, d2, r):
         t0 = min(t0, s[i] + h)
         t1 = max(t1, s[i] - h)
     return t0, t1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _volume_at(s, d2, r):
+    """Volume [m^3] of the shortest capsule of radius r around the line (N,) s, d^2."""
+    t0, t1 = _extent(s, d2, r)
+    return np.pi * r * r * max(t1 - t0, 0.0) + 4.0 / 3.0 * np.pi * r * r * r
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

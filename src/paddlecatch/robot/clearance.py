@@ -9,25 +9,20 @@ decides. World = robot base frame, SI units.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
-from paddlecatch.robot.collision import CollisionModel, capsules_world, disc_world
-from paddlecatch.robot.model import RobotModel
+from paddlecatch.robot.collision import capsules_world, disc_world
 from paddlecatch.robot.paddle import PaddleGeometry
 from paddlecatch.robot.proximity import point_disc_signed_distance, point_segment_closest
 
 DISC_PART = "paddle_disc"
 
 
-@functools.lru_cache(maxsize=4)
 def _geometry(paddle: PaddleGeometry):
-    from paddlecatch.robot.hulls import RobotHulls
+    from paddlecatch.robot.hulls import hulls_for  # Coal's shapes, built when first needed
 
-    robot = RobotModel(paddle=paddle)
-    collision = CollisionModel.from_robot(robot)
-    return collision, RobotHulls(robot, collision)
+    hulls = hulls_for(paddle)
+    return hulls.collision, hulls
 
 
 def ball_gap(p_world: np.ndarray, q: np.ndarray, ball_radius: float,

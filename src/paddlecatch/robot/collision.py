@@ -40,6 +40,7 @@ import numpy as np
 
 from paddlecatch.robot import collision_table
 from paddlecatch.robot.capsule_fit import box_capsule
+from paddlecatch.robot.limits import read_only as _ro
 from paddlecatch.robot.model import RobotModel
 from paddlecatch.robot.paddle import PaddleGeometry
 from paddlecatch.robot.proximity import (
@@ -58,12 +59,6 @@ PADDLE_SIDE: tuple[str, ...] = ("panda_hand_base", "panda_hand_palm", "panda_lef
 ARM_LINKS: tuple[str, ...] = tuple(f"panda_link{i}" for i in range(6))
 #: The capsule that stands on the floor, so not in the ground check.
 FLOOR_LINK = "panda_link0"
-
-
-def _ro(array: np.ndarray, dtype: type = float) -> np.ndarray:
-    out = np.ascontiguousarray(array, dtype=dtype)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True)

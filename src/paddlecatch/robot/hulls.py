@@ -12,7 +12,7 @@ sphere distance (GJK / EPA). World = robot base frame, SI units.
 
 from __future__ import annotations
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import coal
 import numpy as np
@@ -21,6 +21,7 @@ import pinocchio as pin
 from paddlecatch.robot import collision_table
 from paddlecatch.robot.collision import HANDLE_NAME, CollisionModel
 from paddlecatch.robot.model import RobotModel
+from paddlecatch.robot.paddle import PaddleGeometry
 from paddlecatch.robot.urdf import package_dirs
 
 
@@ -105,4 +106,12 @@ class RobotHulls:
         return best
 
 
-__all__ = ["RobotHulls"]
+@lru_cache(maxsize=8)
+def hulls_for(paddle: PaddleGeometry) -> RobotHulls:
+    """The robot's hulls with ``paddle`` (built once per paddle: the kinematics do not
+    depend on the start pose; :meth:`RobotHulls.pose` places them)."""
+    robot = RobotModel(paddle=paddle)
+    return RobotHulls(robot, CollisionModel.from_robot(robot))
+
+
+__all__ = ["RobotHulls", "hulls_for"]

@@ -15,10 +15,13 @@ import numpy as np
 JOINT_NAMES: tuple[str, ...] = tuple(f"panda_joint{i}" for i in range(1, 8))
 
 
-def _ro(values: list[float]) -> np.ndarray:
-    array = np.asarray(values, dtype=float)
+def read_only(values, dtype: type = float) -> np.ndarray:
+    """A contiguous read-only array of ``values`` (model constants are never written)."""
+    array = np.ascontiguousarray(values, dtype=dtype)
     array.setflags(write=False)
     return array
+
+
 
 
 @dataclass(frozen=True)
@@ -49,13 +52,13 @@ class JointLimits:
 
 # FCI control-parameters-joint-panda.csv (Franka Emika Panda, FER).
 FRANKA_PANDA_LIMITS = JointLimits(
-    q_min=_ro([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]),
-    q_max=_ro([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]),
-    dq_max=_ro([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]),
-    ddq_max=_ro([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]),
-    dddq_max=_ro([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]),
-    tau_max=_ro([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]),
-    dtau_max=_ro([1000.0] * 7),
+    q_min=read_only([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]),
+    q_max=read_only([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]),
+    dq_max=read_only([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]),
+    ddq_max=read_only([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]),
+    dddq_max=read_only([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]),
+    tau_max=read_only([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]),
+    dtau_max=read_only([1000.0] * 7),
 )
 
 
@@ -79,7 +82,8 @@ class CartesianLimits:
 FRANKA_CARTESIAN_LIMITS = CartesianLimits()
 
 # The MoveIt "ready" pose (panda_moveit_config) [rad].
-READY_POSE: np.ndarray = _ro([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+READY_POSE: np.ndarray = read_only(
+    [0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
 
 
 @dataclass(frozen=True)
