@@ -36,6 +36,19 @@ def test_agrees_with_exhaustive_search_on_named_and_200_random_throws(
     assert np.mean(results) >= 0.95
 
 
+def test_plan_found_where_the_search_was_coarse_is_polished(system):
+    """Underhand tosses whose candidates of the lowest screened condition number all
+    fail after the intercept (the paddle would fold into the arm): the plan then lies
+    where only every 12th candidate was screened, and without refining around it the
+    exhaustive search's choice a few ms away was missed (these seven disagreed)."""
+    for seed in (22, 25, 26, 32, 51, 60, 91):
+        sc = get_scenario("random", seed, "toss")
+        sy, ball = with_start_pose(system, sc), sc.initial_state()
+        fast = plan_realtime(sy, ball)
+        assert fast.plan is not None
+        assert agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast), seed
+
+
 def test_best_partial_match_agrees_with_the_exhaustive_partial_search(panda_system):
     """Same match level, and the same candidate (2 ms) or a relative speed within 2 %."""
     hits = []

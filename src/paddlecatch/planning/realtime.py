@@ -14,7 +14,13 @@ fewer ticks:
    (12th, 3rd for many), then for every candidate near the 3 best;
 4. **verification**: whole 1 ms rollouts of the screened candidates in order of
    condition number, two at a time (one per core), until one passes every check;
-   the plan carries that rollout's own condition number;
+   the plan carries that rollout's own condition number. After two failures the
+   rest are first screened whole (stage 1 and 2 at 5 ms), in the same order, a
+   chunk at a time, only as far as the next ones to verify;
+4b. **polish**: when the plan was found where the search was coarse (the best
+   screened candidates failed after the intercept), its own neighbourhood is
+   refined level by level and any better candidate there verified
+   (:meth:`_Search.polish`);
 5. if nothing screened passes, every remaining candidate is screened and
    verified the same way, so ``unreachable`` is never a shortcut's artefact;
 6. ``panda`` profile, when no candidate can match the ball's velocity within
@@ -85,6 +91,8 @@ LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
 EAGER_LAG_CANDIDATES = 160  # up to this many candidates (a fast throw) the lag prune comes first
 WHOLE_SCREEN_DT = 0.005  # s: the step of that whole-motion screen
 SCREEN_STAGE2_AFTER = 2  # failed whole rollouts after which the rest are screened whole first
+POLISH_ROUNDS = 4  # refinements around a plan found where the search was coarse, at most
+WHOLE_SCREEN_CHUNK = 8  # candidates per round of that screen (in the order they are verified)
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
 REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
 BINDING_PICKS = 8  # stretches of the path whose gentlest candidates may word an infeasible plan
@@ -129,26 +137,34 @@ class _Search:
         self.peak = np.full(len(self.cands), np.nan)  # screened peak speed / acceleration ratio
         self.over = np.zeros(len(self.cands), dtype=bool)  # the screen stopped it at the limits
         self.tried = np.zeros(len(self.cands), dtype=bool)  # verified by a whole 1 ms rollout
+        self.chosen = -1  # the candidate of the last plan lazy_stage2 found
         if problem.prescreen is not None:  # candidates no motion within the limits can reach
             keep = problem.ratio(match) <= problem.prescreen.bound if keep is None else keep
             self.kappa[~keep] = np.inf
         self.problem = problem
         self._references = None
-        self._lag_pruned = follow_through  # the contact-lag prescreen (full matches only)
+        # the contact-lag prescreen (full matches only): the candidates it has seen
+        self._lag_seen = np.full(len(self.cands), follow_through)
 
-    def prune_lagging(self) -> None:
-        """Set aside (once) the candidates whose stage 2 turns the face too fast while
-        it brakes the ball (:func:`paddlecatch.planning.screen.lag_estimate`, at
-        ``LAG_SCREEN_SLACK`` past the bound; it never prunes one the rollout accepts):
-        done when the first whole rollouts fail, which is when it pays."""
-        if self._lag_pruned:
+    def prune_lagging(self, rows: np.ndarray | None = None) -> None:
+        """Set aside the candidates of ``rows`` (default all) whose stage 2 turns the
+        face too fast while it brakes the ball
+        (:func:`paddlecatch.planning.screen.lag_estimate`, at ``LAG_SCREEN_SLACK``
+        past the bound; it never prunes one the rollout accepts), each candidate
+        once: done when the first whole rollouts fail, which is when it pays, and
+        only for those still to be tried."""
+        rows = np.arange(len(self.cands)) if rows is None else np.asarray(rows)
+        rows = rows[~self._lag_seen[rows]]
+        if not len(rows):
             return
-        self._lag_pruned = True
+        self._lag_seen[rows] = True
         bound = LAG_SCREEN_SLACK * self.system.planner.max_compliance_slip
-        lagging = lag_estimate(self.system, self.ball_ref) > bound
+        ref = self.ball_ref
+        lagging = rows[lag_estimate(self.system, BallStopReference(*(x[rows] for x in ref)))
+                       > bound]
         fails = self.problem.failures
         fails["robust_to_contact_lag"] = (fails.get("robust_to_contact_lag", 0)
-                                          + int(np.sum(lagging & ~np.isinf(self.kappa))))
+                                          + int(np.sum(~np.isinf(self.kappa[lagging]))))
         self.kappa[lagging] = np.inf
 
     @property
@@ -211,31 +227,40 @@ class _Search:
             offsets = np.arange(-radius, radius + 1, stride)
             self.evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
 
-    def lazy_stage2(self, score: np.ndarray | None = None):
-        """Whole 1 ms rollouts of the screened candidates not verified yet, in order
-        of (``score``, then) screened condition number - those the screen puts
-        past the limit margin (only within its slack) last - until one passes
-        every check. Returns the plan (or None) and the number of rollouts."""
-        order = np.flatnonzero(np.isfinite(self.kappa) & ~self.tried)
+    def lazy_stage2(self, score: np.ndarray | None = None, below: float = np.inf):
+        """Whole 1 ms rollouts of the screened candidates not verified yet (with a
+        screened condition number under ``below``), in order of (``score``, then)
+        screened condition number - those the screen puts past the limit margin
+        (only within its slack) last - until one passes every check. Returns the
+        plan (or None) and the number of rollouts; ``self.chosen`` is the plan's
+        candidate."""
+        order = np.flatnonzero(np.isfinite(self.kappa) & ~self.tried & (self.kappa < below))
         keys = (self.kappa[order],) + (() if score is None else (score[order],))
         order = order[np.lexsort(keys + (self.edge[order],))]
         tried = 0
         start = 0
+        screened = 0  # order[:screened] has passed the whole-motion screen (from start on)
         while start < len(order):
             if start == SCREEN_STAGE2_AFTER:
                 # the first verified ones failed: the rest likely fail after the intercept
                 # too (stage 2 folds the wrist into the arm, whips, dips below the
                 # ground, turns the face too fast): estimate the lag, then screen their
                 # whole motion at the coarse step first
-                self.prune_lagging()
                 rest = order[start:]
-                rest = rest[~np.isinf(self.kappa[rest])]
-                if len(rest):
-                    _, ok = self.rollout(rest, stage1_only=False,
+                self.prune_lagging(rest)
+                order = np.r_[order[:start], rest[~np.isinf(self.kappa[rest])]]
+                screened = start
+            if start >= SCREEN_STAGE2_AFTER:
+                # the whole-motion screen, in order, a chunk at a time: only as far as
+                # the next rows to verify (the same rows are verified as when every
+                # one is screened first)
+                while screened < min(start + LAZY_BATCH, len(order)):
+                    chunk = order[screened:screened + WHOLE_SCREEN_CHUNK]
+                    _, ok = self.rollout(chunk, stage1_only=False,
                                          system=self.problem.screen_whole)
-                    self.kappa[rest[~ok]] = np.inf  # the screen rejects them, as evaluate()
-                    rest = rest[ok]
-                order = np.r_[order[:start], rest]
+                    self.kappa[chunk[~ok]] = np.inf  # the screen rejects them, as evaluate()
+                    order = np.r_[order[:screened], chunk[ok], order[screened + len(chunk):]]
+                    screened += int(np.sum(ok))
                 if start >= len(order):
                     break
             rows = order[start:start + LAZY_BATCH]
@@ -246,11 +271,39 @@ class _Search:
             if ok.any():
                 i = int(np.flatnonzero(ok)[0])
                 best = int(rows[i])
+                self.chosen = best
                 exact = float(condition_numbers(result.J_task_contact[i:i + 1],
                                                 self.system.length_scale)[0])
                 return make_plan(self.cands, self.spline, self.ball_ref, best, exact,
                                  result.q_contact[i], match=self.match), tried
         return None, tried
+
+    def polish(self, plan, strides, tried: int, rounds: int = POLISH_ROUNDS):
+        """The plan's own neighbourhood, refined as :meth:`coarse_to_fine` refines the
+        best of each level: when the candidates of the lowest screened condition
+        number fail after the intercept, the plan lies where the search was coarse,
+        and a neighbour may be better (the exhaustive search would take it). Each
+        round screens around the chosen candidate, level by level, and verifies
+        the screened ones better than it; it stops when none is. Returns the plan
+        and the number of whole rollouts so far (``tried`` plus this method's)."""
+        n = len(self.cands)
+        for _ in range(rounds):
+            best = np.array([self.chosen])
+            for level, stride in enumerate(strides[1:]):
+                radius = strides[level] - stride
+                window = np.unique(np.clip(best[:, None] + np.arange(-radius, radius + 1, stride),
+                                           0, n - 1))
+                self.evaluate(window)
+                finite = window[np.isfinite(self.kappa[window])]
+                if not len(finite):
+                    break
+                best = finite[np.argsort(self.kappa[finite], kind="stable")[:1]]
+            better, more = self.lazy_stage2(below=self.kappa[self.chosen])
+            tried += more
+            if better is None:
+                break
+            plan = better
+        return plan, tried
 
 
 def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
@@ -324,8 +377,10 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
         search.coarse_to_fine(strides, keep, np.zeros(n))
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
         plan, tried = search.lazy_stage2()
-        if plan is None and np.isnan(search.kappa).any():  # never call unreachable on a shortcut
-            search.prune_lagging()
+        if plan is not None:
+            plan, tried = search.polish(plan, strides, tried)
+        elif np.isnan(search.kappa).any():  # never call unreachable on a shortcut
+            search.prune_lagging(np.flatnonzero(np.isnan(search.kappa)))
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
             plan, more = search.lazy_stage2()
             tried += more
