@@ -19,3 +19,31 @@ def test_batched_rollout_equals_loop(system):
     looped = rollout_each(system, system.q_start, 0.0, cands.face, spline, ball_ref)
     for a, b in zip(batched, looped):
         assert np.allclose(a, b, atol=1e-10, rtol=0)
+
+
+def test_stopping_at_a_failed_body_check_changes_no_verdict(system):
+    """fast_rollout(stop_at_collision=True) stops a candidate in stage 2 at the first
+    body check it fails: every candidate passes or fails exactly as when unrolled to
+    the end (underhand tosses whose stage 2 folds the paddle into the arm)."""
+    from paddlecatch.episode import with_start_pose
+    from paddlecatch.planning.fast_rollout import fast_rollout
+    from paddlecatch.planning.intercept import passes
+
+    failed = 0
+    for seed in (3, 91):
+        sc = get_scenario("random", seed, "toss")
+        sy, ball = with_start_pose(system, sc), sc.initial_state()
+        path = predict_flight(ball, sy.planner.horizon, sy.physics)
+        tip = sy.robot.tip_pose(sy.q_start)
+        cands = make_candidates(sy, path, 0.0, 0.0, n0=tip.n_world).candidates
+        spline, ball_ref = references(sy, cands, 0.0, tip.p_world_tip, tip.n_world)
+        rows = np.arange(0, len(cands), 4)
+        kw = dict(rows=rows, ball_path=path, path_t0=0.0, path_dt=sy.physics.dt)
+        full = fast_rollout(sy, sy.q_start, 0.0, cands.face, spline, ball_ref, **kw)
+        cut = fast_rollout(sy, sy.q_start, 0.0, cands.face, spline, ball_ref,
+                           stop_at_collision=True, **kw)
+        ok = passes(sy, full)
+        assert np.array_equal(ok, passes(sy, cut))
+        assert np.array_equal(full.q_contact, cut.q_contact)  # stage 1 is never cut
+        failed += int(np.sum(~ok))
+    assert failed > 0  # some candidates do fail after the intercept

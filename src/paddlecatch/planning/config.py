@@ -74,6 +74,9 @@ class PlannerConfig:
             the ball's final sideways speed there within ~30 %).
         max_compliance_slip: the most sideways speed that lag may leave [m/s]
             (below the 0.02 m/s at which a ball counts as at rest).
+        rollout_threads: threads of the planner's compiled rollouts; 0 (the
+            default): the cores no other task is running on at the start of
+            each plan (:mod:`paddlecatch.planner_threads`), n > 0: n [-].
         max_replans: after an unplanned separation (a bounce, a ball rolling
             off the rim) the catcher replans from the ball's state at most this
             many times per episode (0: never) [-].
@@ -105,6 +108,7 @@ class PlannerConfig:
     min_robot_height: float = 0.005
     contact_lag: float = 0.0025
     max_compliance_slip: float = 0.015
+    rollout_threads: int = 0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -112,3 +116,6 @@ class PlannerConfig:
                 raise ConfigError(f"planner.{name}", f"got {value!r}", "a finite number >= 0")
         if not 0.1 <= self.horizon <= 20.0:
             raise ConfigError("planner.horizon", f"got {self.horizon!r}", "[0.1, 20] s")
+        if self.rollout_threads != int(self.rollout_threads) or not 0 <= self.rollout_threads <= 64:
+            raise ConfigError("planner.rollout_threads", f"got {self.rollout_threads!r}",
+                              "an integer in [0, 64] (0: the free cores)")

@@ -37,7 +37,7 @@ _NO_PATH = np.zeros((0, 3))
 def _rollouts(
     kin, q0, q_rest, length_scale, gains, dt, t_start, g_world, standoff, ball_gains,
     hold_time, disc_radius, stage1_only, skip_wait, follow, follow_for, abort_lim, d_joint, dq_init,
-    ddq_init, q_range, body, ball_path, path_t0, path_dt, stride,
+    ddq_init, q_range, body, ball_path, path_t0, path_dt, stride, clear_lim,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c, rows,
 ):
     Rp, pp, R7, p7 = kin
@@ -139,6 +139,9 @@ def _rollouts(
                     K.stop_into(t, t_c_i, slowdown_i, p_c_i, v_c_i, a_c_i, p_ref, v_ref, a_ref)
                     row_ball = min(row_ball, CK.point_capsules_clearance(
                         p_ref, a_w, b_w, rad_) - r_ball)
+                if k > k_contact and (row_self < clear_lim[0] or row_ball < clear_lim[1]
+                                      or row_height < clear_lim[2]):
+                    break  # stage 2 has failed a body check: the row is rejected whatever follows
             if k < k_contact:
                 K.spline_into(t, dt, t0_i, t_c_i, coeffs_i, n0_i, axis_i, angle_i,
                               p_d, v_d, n_d, w_d)
@@ -237,6 +240,16 @@ def _constants(system: CatchSystem) -> tuple:
             body_args(system), collision_stride(system))
 
 
+_NO_BOUNDS = np.full(3, -np.inf)
+
+
+def _clearance_bounds(system: CatchSystem) -> np.ndarray:
+    """(3,) the self clearance, ball clearance and robot height [m] under which a
+    candidate fails (:func:`paddlecatch.planning.intercept.accept`)."""
+    p = system.planner
+    return np.array([p.self_clearance, p.ball_clearance, p.min_robot_height])
+
+
 def body_args(system: CatchSystem) -> tuple:
     """The collision model's arrays the rollout kernel checks against, with the ball's
     radius [m]: (frame, a_local, b_local, R_frame7_disc, p_frame7_disc, radius,
@@ -264,6 +277,7 @@ def fast_rollout(
     ball_path: np.ndarray | None = None,
     path_t0: float = 0.0,
     path_dt: float = 1e-3,
+    stop_at_collision: bool = False,
 ) -> RolloutResult:
     """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result).
 
@@ -279,7 +293,10 @@ def fast_rollout(
     ``ball_path``: the ball's predicted path, rows [p, ...] every ``path_dt`` [s] from
     ``path_t0`` [s]: the rollout measures how close the robot's body comes to the
     ball on it (up to the intercept, then along the stopping path; None: not
-    measured, ``min_ball_clearance`` is inf).
+    measured, ``min_ball_clearance`` is inf). ``stop_at_collision``: stop unrolling a
+    candidate in stage 2 at the first body check it fails (ball clearance, self
+    clearance or height under the planner's bound: it is rejected whatever
+    follows, as past the limits); its stage-2 records are then those up to there.
     """
     kin, q_rest, length_scale, gains, dt, g_world, standoff, ball_gains, hold, radius, abort, \
         d_joint, q_range, body, stride = _constants(system)
@@ -296,6 +313,7 @@ def fast_rollout(
         kin, q0, q_rest, length_scale, gains, dt, float(t0), g_world, standoff, ball_gains, hold,
         radius, stage1_only, skip_wait, follow_through, float(follow_for), abort, d_joint, dq0,
         ddq0, q_range, body, ball_path, float(path_t0), float(path_dt), stride,
+        _clearance_bounds(system) if stop_at_collision else _NO_BOUNDS,
         *(np.ascontiguousarray(x, dtype=float) for x in (
             spline.t0, spline.t_c, spline.coeffs, spline.n0, spline.axis, spline.angle, face,
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),

@@ -37,7 +37,10 @@ fewer ticks:
    words that name the binding limit (:func:`binding_limit`).
 
 The whole plan runs with one BLAS thread (:mod:`paddlecatch.blas_threads`): the
-rollouts have the cores.
+rollouts have the cores - those no other task is running on at the plan's start
+(:mod:`paddlecatch.planner_threads`): two threads that wait for each other at
+every batch, one of them descheduled for another process's time slice, took
+10-30x longer.
 
 A replan starts from a moving arm (``dq_now``, ``ddq_now``): stage 1 then
 starts at once from the tip's current velocity and acceleration, with the
@@ -60,6 +63,7 @@ from paddlecatch.blas_threads import one_blas_thread
 from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.control.solve import SolverGains
 from paddlecatch.identity_cache import by_identity
+from paddlecatch.planner_threads import rollout_threads
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import fast_rollout
@@ -188,7 +192,7 @@ class _Search:
                               self.ball_ref, stage1_only=stage1_only, dq0=self.dq0,
                               ddq0=self.ddq0, follow_through=self.follow_through, rows=rows,
                               follow_for=PARTIAL_SCREEN_FOLLOW if screen else np.inf,
-                              **self.problem.path)
+                              stop_at_collision=True, **self.problem.path)
         failures = self.problem.failures if not self.follow_through else None
         return result, passes(system, result, stage1_only, self.follow_through, failures)
 
@@ -340,7 +344,8 @@ def plan_realtime(
         face: keep this face (+1 / -1) - a replan keeps the face it holds.
     """
     tic = time.perf_counter()
-    with one_blas_thread():  # BLAS threads would take the cores from the rollouts
+    # BLAS threads would take the cores from the rollouts; the rollouts take the free ones
+    with one_blas_thread(), rollout_threads(int(system.planner.rollout_threads)):
         plan, reason, counts, path, infeasible = _plan(system, ball, t_now, q_now, strides, keep,
                                                        dq_now, ddq_now, face)
     return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)

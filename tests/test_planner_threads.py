@@ -1,0 +1,72 @@
+"""The planner's rollout threads: the cores no other process is running on."""
+
+import subprocess
+import sys
+import time
+
+import numba
+import pytest
+
+from paddlecatch.planner_threads import (
+    free_cores,
+    own_running_threads,
+    rollout_threads,
+    running_tasks,
+    threads_for_plan,
+)
+
+
+def test_running_tasks_reads_the_kernels_count(tmp_path):
+    f = tmp_path / "loadavg"
+    f.write_text("0.50 0.40 0.30 3/128 4242\n")
+    assert running_tasks(str(f)) == 3
+    f.write_text("garbage\n")
+    assert running_tasks(str(f)) is None
+    assert running_tasks(str(tmp_path / "missing")) is None
+
+
+@pytest.mark.parametrize("cpus, running, own, free", [
+    (2, 1, 1, 2),  # idle: only the caller runs
+    (2, 3, 3, 2),  # numba's two workers still spinning after a batch: not load
+    (2, 2, 1, 1),  # one other process
+    (2, 4, 1, 1),  # three others: still one thread
+    (8, 3, 1, 6),
+])
+def test_free_cores_leaves_out_the_other_processes(cpus, running, own, free):
+    assert free_cores(cpus, running, own) == free
+
+
+def test_unknown_load_uses_every_core(monkeypatch):
+    monkeypatch.setattr("paddlecatch.planner_threads.running_tasks", lambda: None)
+    assert free_cores(4) == 4
+
+
+def test_a_busy_process_takes_a_core_from_the_plan():
+    if not sys.platform.startswith("linux"):
+        pytest.skip("/proc/loadavg is Linux's")
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)
+        assert own_running_threads() >= 1
+        assert free_cores(2) == 1
+    finally:
+        busy.kill()
+        busy.wait()
+
+
+def test_rollout_threads_sets_and_restores_numbas_setting():
+    before = numba.get_num_threads()
+    with rollout_threads(1) as n:
+        assert n == 1 and numba.get_num_threads() == 1
+    assert numba.get_num_threads() == before
+    assert threads_for_plan(0) <= before  # auto never exceeds the current setting
+    assert threads_for_plan(10 ** 3) == numba.config.NUMBA_NUM_THREADS
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, 65])
+def test_rollout_threads_setting_is_checked(bad):
+    from paddlecatch.exceptions import ConfigError
+    from paddlecatch.planning.config import PlannerConfig
+
+    with pytest.raises(ConfigError, match="planner.rollout_threads"):
+        PlannerConfig(rollout_threads=bad)
