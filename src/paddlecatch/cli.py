@@ -129,8 +129,21 @@ def make_parser() -> argparse.ArgumentParser:
                        help="slow-motion factor K: 2 plays at half speed (default 1)")
 
     urdf = sub.add_parser("urdf", help="write the composed robot URDF (arm + hand + paddle)")
-    urdf.add_argument("--out", type=Path, default=Path("panda_paddle.urdf"))
-    urdf.add_argument("--mesh-paths", choices=("absolute", "package"), default="absolute")
+    urdf.add_argument("--out", type=Path, default=Path("panda_paddle.urdf"),
+                      help="FILE.urdf, or a folder DIR: DIR/panda_paddle.urdf with its meshes "
+                           "in DIR/meshes/ under relative paths (default panda_paddle.urdf)")
+    urdf.add_argument("--mesh-paths", choices=("absolute", "package", "relative"), default=None,
+                      help="FILE.urdf: absolute (default), package (package://example-robot-data/)"
+                           " or relative (meshes copied beside it); a folder: relative")
+
+    export = sub.add_parser("export", help="write a run as an MCAP file of ROS 2 messages "
+                                           "(Foxglove, ros2 bag)")
+    export.add_argument("dir", type=Path, help="a run folder (episode.npz + summary.json)")
+    export.add_argument("--format", choices=("mcap",), default="mcap", help="file format (mcap)")
+    export.add_argument("--out", type=Path, help="output file (default DIR/episode.mcap)")
+    export.add_argument("--rate", type=_finite_float, default=None,
+                        help="messages per second on /joint_states, /tf and /markers: the "
+                             "recording's 1000 Hz divided by a whole number (default: every step)")
     return parser
 
 
@@ -139,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return {"run": cmd_run, "scenarios": cmd_scenarios, "eval": cmd_eval,
                 "view": cmd_view, "video": cmd_video, "urdf": cmd_urdf,
-                "crosscheck": cmd_crosscheck}[args.command](args)
+                "crosscheck": cmd_crosscheck, "export": cmd_export}[args.command](args)
     except PaddlecatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -298,10 +311,20 @@ def cmd_crosscheck(args) -> int:
 
 
 def cmd_urdf(args) -> int:
-    from paddlecatch.robot.urdf import write_urdf
+    from paddlecatch.export.urdf_folder import export_urdf
 
-    path = write_urdf(args.out, mesh_paths=args.mesh_paths)
+    path = export_urdf(args.out, mesh_paths=args.mesh_paths)
     print(f"wrote {path}")
+    return EXIT_OK
+
+
+def cmd_export(args) -> int:
+    from paddlecatch.export.episode_mcap import export_mcap
+
+    result = export_mcap(args.dir, args.out, args.rate)
+    counts = ", ".join(f"{topic} {n}" for topic, n in result.counts.items())
+    print(f"wrote {result.path}: {result.duration_s:.3f} s at {result.rate_hz:g} Hz; "
+          f"messages {counts}")
     return EXIT_OK
 
 

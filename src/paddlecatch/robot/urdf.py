@@ -180,10 +180,32 @@ def mujoco_urdf(paddle: PaddleGeometry | None = None) -> str:
     return re.sub(r"(<robot [^>]*>)", r"\1" + _MUJOCO_URDF_OPTIONS, xml, count=1)
 
 
+#: MuJoCo's URDF extension (its URDF parser reads ``<mujoco><compiler .../></mujoco>``
+#: inside ``<robot>``; other URDF readers ignore it): keep the fixed links as bodies
+#: (``paddle_tip``, ``paddle_handle``: MuJoCo's default ``fusestatic`` merges them into
+#: the hand), keep the mesh paths as written (the default ``strippath`` drops their
+#: folders), and skip the visual geometry (the Panda's visual meshes are DAE, which
+#: MuJoCo cannot read; the STL collision meshes remain).
+MUJOCO_COMPILER_HINT = (
+    '<mujoco><compiler fusestatic="false" discardvisual="true" strippath="false" '
+    'balanceinertia="true"/></mujoco>'
+)
+
+
+def with_mujoco_hint(xml: str) -> str:
+    """The URDF with :data:`MUJOCO_COMPILER_HINT` as the first element of ``<robot>``."""
+    return re.sub(r"(<robot [^>]*>)", lambda m: m.group(1) + MUJOCO_COMPILER_HINT, xml, count=1)
+
+
+def mesh_filenames(xml: str) -> list[str]:
+    """The distinct mesh ``filename`` attributes of a URDF, in order of appearance."""
+    return list(dict.fromkeys(re.findall(r'<mesh[^>]*\sfilename="([^"]+)"', xml)))
+
+
 def write_urdf(path: str | Path, paddle: PaddleGeometry | None = None,
                mesh_paths: str = "absolute") -> Path:
-    """Write the composed URDF to ``path`` and return it."""
+    """Write the composed URDF (with :data:`MUJOCO_COMPILER_HINT`) to ``path`` and return it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(compose_urdf(paddle, mesh_paths))
+    path.write_text(with_mujoco_hint(compose_urdf(paddle, mesh_paths)))
     return path
