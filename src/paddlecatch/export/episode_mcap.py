@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from paddlecatch.exceptions import ConfigError, RecordingError
+from paddlecatch.exceptions import ConfigError, ModelError, RecordingError
 from paddlecatch.export.quaternions import quat_from_matrix
 from paddlecatch.export.ros2_mcap import Ros2McapWriter
 from paddlecatch.export.urdf_tree import ROTATING, root_link, urdf_joints
@@ -175,8 +175,8 @@ class _Scene:
         by_name = {j.name: j for j in joints if j.kind in ROTATING}
         missing = [name for name in JOINT_NAMES if name not in by_name]
         if missing or len(by_name) != len(JOINT_NAMES):
-            raise RecordingError("urdf", f"the URDF's moving joints are {sorted(by_name)}, "
-                                         f"not {list(JOINT_NAMES)}")
+            raise ModelError(f"the URDF's moving joints are {sorted(by_name)}, "
+                             f"not {list(JOINT_NAMES)}")
         self.arm = [by_name[name] for name in JOINT_NAMES]
         self.q_arm = np.stack([j.rotation(data["q"][:, i]) for i, j in enumerate(self.arm)], 1)
         self.q_tip = quat_from_matrix(data["tip_rot"])
