@@ -1,6 +1,7 @@
 """Speed benchmark: stage-0 planning, the controller tick and whole episodes.
 
-    python benchmarks/run.py [--robot ideal|panda|both] [--repeats N] [--random N] [--quick] [--json]
+    python benchmarks/run.py [--robot ideal|panda|both] [--repeats N] [--random N]
+                             [--load N,N,...] [--quick] [--json]
 
 Everything is measured in the same run on this machine:
 
@@ -13,7 +14,11 @@ Everything is measured in the same run on this machine:
 2. the numpy reference: the batched exhaustive planner against the
    per-candidate Python loop (skipped with ``--quick``: it takes minutes);
 3. one controller tick (stage 1 or 2) and a whole episode (plan + 1.5 s
-   simulated) as a real-time factor.
+   simulated) as a real-time factor;
+4. shared cores: the real-time planner on the same throws with N busy processes
+   beside it (``--load``, default 0, 1 and 2 - a robot's computer runs cameras,
+   drivers and loggers beside the planner), its median and p95 per row and their
+   ratio to the idle machine's.
 
 Both robot profiles by default. For ``panda`` the exhaustive search is the same
 full-velocity-match search under the limits; the real-time planner's partial
@@ -29,6 +34,8 @@ import argparse
 import json
 import os
 import platform
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -105,6 +112,42 @@ def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
     return rows
 
 
+def busy_processes(n: int) -> list[subprocess.Popen]:
+    """``n`` processes that keep a core busy each (a pure Python loop)."""
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+
+
+def load_rows(base, loads, repeats: int, n_random: int) -> list[dict]:
+    """The real-time planner's times with ``N`` busy processes beside it, for each N
+    of ``loads``: the named scenarios (``repeats`` rounds) and ``n_random`` throws
+    of each family (each at the faster of two passes, as :func:`planning_rows`)."""
+    named = [(name, with_start_pose(base, sc), sc.initial_state())
+             for name, sc in NAMED_SCENARIOS.items()]
+    families = {}
+    for throws in ("human", "gentle", "toss"):
+        scs = [get_scenario("random", seed, throws) for seed in range(n_random)]
+        families[throws] = [(with_start_pose(base, sc), sc.initial_state()) for sc in scs]
+    out = []
+    for n in loads:
+        procs = busy_processes(n)
+        try:
+            time.sleep(0.5)  # the busy processes are running
+            times = {name: [] for name, _, _ in named}
+            for _ in range(repeats):
+                for name, system, ball in named:
+                    times[name].append(timed(plan_realtime, system, ball)[0])
+            for throws, cases in families.items():
+                if cases:
+                    times[f"{throws} x{n_random}"] = np.minimum(
+                        *([timed(plan_realtime, sy, b)[0] for sy, b in cases] for _ in range(2)))
+        finally:
+            for proc in procs:
+                proc.kill()
+                proc.wait()
+        out.append({"load": n, "rows": {k: stats(v) for k, v in times.items()}})
+    return out
+
+
 def _row(name, fast_ms, full_ms, agree) -> dict:
     f, e = stats(fast_ms), stats(full_ms)
     return {"scenario": name, "realtime_ms": f, "exhaustive_ms": e,
@@ -163,7 +206,19 @@ def profile_report(robot: str, args) -> dict:
         "controller_tick_us": controller_tick_us(system, "side" if robot == "ideal" else "short-drop"),
         "episode_realtime_factor": episode_rtf(system, 9),
         "numpy_reference": [] if args.quick or robot != "ideal" else numpy_rows(system),
+        "shared_cores": load_rows(system, args.load, max(1, args.repeats // 2), args.random),
     }
+
+
+def _loads(text: str) -> tuple[int, ...]:
+    try:
+        loads = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N or N,N,... such as 0,1,2, got {text!r}") \
+            from None
+    if any(n < 0 or n > 64 for n in loads):
+        raise argparse.ArgumentTypeError(f"each N must be in [0, 64], got {text!r}")
+    return loads
 
 
 def main() -> None:
@@ -173,6 +228,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=40, help="repeats per named scenario")
     parser.add_argument("--random", type=int, default=200,
                         help="random throws to plan, per throw distribution")
+    parser.add_argument("--load", type=_loads, default=(0, 1, 2),
+                        help="busy processes beside the planner, one row each (default 0,1,2)")
     parser.add_argument("--quick", action="store_true", help="skip the numpy per-candidate loop")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead")
     args = parser.parse_args()
@@ -204,6 +261,15 @@ def print_table(r: dict, args) -> None:
     print(f"\ncontroller tick (stage 1-2): median {tick['median']:.1f} us, p95 {tick['p95']:.1f} us")
     rtf = ", ".join(f"{k} {v:.1f}x" for k, v in r["episode_realtime_factor"].items())
     print(f"episode (plan + 1.5 s simulated), real-time factor: {rtf}")
+    if r["shared_cores"]:
+        loads = r["shared_cores"]
+        print("\nstage 0 (ms) on shared cores: N busy processes beside the real-time planner")
+        print(f"{'scenario':<13}" + "".join(f"{'N=' + str(x['load']) + ' med':>11}{'p95':>7}"
+                                            for x in loads))
+        for name in loads[0]["rows"]:
+            cells = "".join(f"{x['rows'][name]['median']:>11.2f}{x['rows'][name]['p95']:>7.2f}"
+                            for x in loads)
+            print(f"{name:<13}{cells}")
     if r["numpy_reference"]:
         print("\nnumpy reference (ms): batched exhaustive planner vs per-candidate loop")
         print(f"{'scenario':<13}{'cands':>6}{'batched':>10}{'loop':>10}{'loop/batched':>14}{'same':>6}")
