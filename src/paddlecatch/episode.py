@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.physics import ContactEvent
 from paddlecatch.ball.scenarios import Scenario
 from paddlecatch.control import kernels as K
@@ -44,6 +45,7 @@ from paddlecatch.robot.clearance import ball_gap
 from paddlecatch.world_step import body_at, exact_body_step, world_step
 
 NO_PLAN_DURATION = 2.5
+BUILTIN = "catcher"  # Episode.controller of the built-in planner and catcher
 MAX_REPLAN_TRIES = 20  # replan attempts per episode, successful or not (one per separation)
 @dataclass(frozen=True)
 class Episode:
@@ -74,6 +76,8 @@ class Episode:
         replans: the replans after unplanned separations, in order: each
             ``(t, PlanResult)`` with t the time it was made [s].
         body_parts: names of the robot's parts that ``body_part`` indexes.
+        controller: ``BUILTIN`` (the planner and its catcher), or the class name of
+            the controller that ran the episode instead (no plan then).
     """
 
     t: np.ndarray
@@ -103,6 +107,7 @@ class Episode:
     frozen_t: float | None = None
     replans: tuple = ()
     body_parts: tuple = ()
+    controller: str = BUILTIN
 
     ARRAYS = (
         "t", "q", "dq", "tip_pos", "tip_vel", "tip_rot", "ball_pos", "ball_vel", "ball_spin",
@@ -191,8 +196,16 @@ def check_start(system: CatchSystem, scenario: Scenario) -> None:
             "a start at least the ball's radius clear of every part of the robot")
 
 
-def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None) -> Episode:
+def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None,
+                controller=None) -> Episode:
     """Plan and simulate one catch of ``scenario`` (deterministic).
+
+    Args:
+        controller: None for the built-in planner and catcher; or an object ticked in
+            their place, as the catcher is (:class:`paddlecatch.controller.EpisodeController`
+            adapts a user's controller): nothing is planned then (the plan holds only the
+            ball's predicted path) and the episode lasts ``NO_PLAN_DURATION`` unless
+            ``max_duration`` says otherwise.
 
     Raises:
         ScenarioError: the ball starts inside or touching the robot (:func:`check_start`).
@@ -201,6 +214,10 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     system = with_start_pose(system, scenario)
     physics, dt = system.physics, system.physics.dt
     ball = scenario.initial_state()
+    if controller is not None:
+        name = getattr(controller, "name", type(controller).__name__)
+        return _run(system, scenario, ball, _unplanned(system, ball), controller, 0, max_duration,
+                    name)
     plan = plan_realtime(system, ball, 0.0)
     max_replans = system.planner.max_replans if system.profile.recover_bounces else 0
     catcher = Catcher(
@@ -211,6 +228,19 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
         q_range=np.stack([system.profile.limits.q_min, system.profile.limits.q_max]),
         max_speed=system.planner.max_speed_ratio * system.profile.limits.dq_max,
     )
+    return _run(system, scenario, ball, plan, catcher, max_replans, max_duration, BUILTIN)
+
+
+def _unplanned(system: CatchSystem, ball) -> PlanResult:
+    """The plan of an episode run by another controller: none, with the ball's predicted path."""
+    path = predict_flight_fast(ball, system.planner.horizon, system.physics)
+    return PlanResult(None, "no plan: another controller ran the episode", {}, 0.0, path)
+
+
+def _run(system: CatchSystem, scenario: Scenario, ball, plan: PlanResult, catcher,
+         max_replans: int, max_duration: float | None, name: str) -> Episode:
+    """The episode's loop (see the module docstring), ticking ``catcher``."""
+    physics, dt = system.physics, system.physics.dt
     face = float(catcher.face)
     duration = _duration(system, plan) if max_duration is None else max_duration
     steps = int(round(duration / dt))
@@ -264,7 +294,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     return Episode(**rec.finish(), plan=plan, scenario=scenario, system=system,
                    face=catcher.face, arm_stopped_t=catcher.arm_stopped_t,
                    frozen_t=catcher.frozen_t, replans=tuple(replans),
-                   body_parts=system.collision.names)
+                   body_parts=system.collision.names, controller=name)
 
 
 def _finished(catcher: Catcher, t: float, system: CatchSystem) -> bool:
@@ -275,4 +305,4 @@ def _finished(catcher: Catcher, t: float, system: CatchSystem) -> bool:
     return False
 
 
-__all__ = ["Episode", "check_start", "run_episode", "ContactEvent", "Phase"]
+__all__ = ["BUILTIN", "ContactEvent", "Episode", "Phase", "check_start", "run_episode"]

@@ -11,7 +11,9 @@ Outcomes:
   blocked one); the reason names the part
   (and, when no intercept was planned, why: a throw the planner rejects still
   hits the arm waiting for it);
-* ``missed``: a plan existed but the ball never touched the paddle;
+* ``missed``: a plan existed (or a controller other than the built-in catcher
+  ran the episode, :mod:`paddlecatch.controller`) but the ball never touched
+  the paddle;
 * ``caught``: after first contact the ball touches neither the ground nor any
   other part of the robot, and at the end of the recording - which runs at
   least 0.5 s past the moment the arm stops - it is on the paddle, at rest
@@ -34,7 +36,7 @@ import dataclasses
 import numpy as np
 
 from paddlecatch.ball.physics import ContactEvent
-from paddlecatch.episode import Episode
+from paddlecatch.episode import BUILTIN, Episode
 from paddlecatch.robot.limits import motion_limit_usage
 
 FORMAT_VERSION = 1
@@ -117,14 +119,16 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
     details = {"contacts": len(runs)}  # whatever the outcome: a still paddle can be touched
     grounded = np.flatnonzero(np.asarray(ep.ground_event) != ContactEvent.NONE)
     landed = int(grounded[0]) if len(grounded) else len(ep.t)  # a throw on the ground is lost
+    # another controller than the built-in catcher plans nothing: judged by what happened
+    planned = ep.plan.plan is not None or ep.controller != BUILTIN
     if len(touches) and touches[0] < landed and (first is None or touches[0] < first):
         # what happened, whatever the plan: a ball the arm could not intercept still hits it
         row = int(touches[0])
-        unplanned = "" if ep.plan.plan is not None else (
+        unplanned = "" if planned else (
             f" ({'infeasible' if ep.plan.infeasible else 'unreachable'}: {ep.plan.reason})")
         return ("blocked", f"the ball struck {part_name(ep, row)} at t = {ep.t[row]:.3f} s "
                 f"before it reached the paddle{unplanned}", details)
-    if ep.plan.plan is None:
+    if not planned:
         return ("infeasible" if ep.plan.infeasible else "unreachable"), ep.plan.reason, details
     if first is None:
         return "missed", "the ball never touched the paddle", details
