@@ -138,6 +138,11 @@ class EpisodeController:
         self.filter = CommandFilter(system)
 
     @property
+    def name(self) -> str:
+        """The controller's ``name``, or its class name (``Episode.controller``)."""
+        return str(getattr(self.controller, "name", type(self.controller).__name__))
+
+    @property
     def phase(self) -> int:
         return int(getattr(self.controller, "phase", Phase.WAITING))
 

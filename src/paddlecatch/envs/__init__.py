@@ -23,8 +23,8 @@ except ImportError as exc:  # pragma: no cover - the gym extra is missing
 
 from paddlecatch.envs.catch_env import CatchEnv
 from paddlecatch.envs.config import CatchEnvConfig, RewardConfig
-from paddlecatch.envs.planner import PlannerController
 from paddlecatch.envs.policy import PlannerPolicy
+from paddlecatch.planner_controller import PlannerController
 
 ENV_ID = "paddlecatch/Catch-v0"
 

@@ -32,12 +32,12 @@ from paddlecatch.ball.scenarios import NAMED_SCENARIOS, THROW_DISTRIBUTIONS, Sce
 from paddlecatch.controller import CommandFilter
 from paddlecatch.envs.config import CatchEnvConfig
 from paddlecatch.envs.judge import OutcomeJudge
-from paddlecatch.envs.planner import PlannerController
 from paddlecatch.envs.render import SceneRenderer
 from paddlecatch.envs.reward import step_reward
 from paddlecatch.envs.spaces import action_space, observation_space, observe
 from paddlecatch.envs.twist import TwistSolver
 from paddlecatch.exceptions import ConfigError, ScenarioError
+from paddlecatch.planner_controller import PlannerController
 from paddlecatch.sensing import make_sensor
 from paddlecatch.simulation import system_for
 from paddlecatch.simulator import Simulator

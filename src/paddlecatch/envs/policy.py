@@ -5,7 +5,7 @@ The catcher is a 1 kHz controller. Two ways to run it through the environment:
 * ``action_repeat=1``: one step is one tick, and the policy computes the
   catcher's command from each observation (the time, the joints, the sensed
   ball; the arm's kinematics from the joints) with a
-  :class:`~paddlecatch.envs.planner.PlannerController` - it plans when it sees
+  :class:`~paddlecatch.planner_controller.PlannerController` - it plans when it sees
   an episode start (``t_s == 0``). The environment then moves exactly as
   ``paddlecatch run`` does, bit for bit.
 * ``base_controller="planner"`` (any action repeat, the default 10 too): the
@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from paddlecatch.envs.planner import PlannerController
 from paddlecatch.exceptions import ConfigError
+from paddlecatch.planner_controller import PlannerController
 from paddlecatch.simulator import FRONT_FACE
 
 

@@ -15,8 +15,8 @@ import numpy as np
 from paddlecatch.exceptions import MissingDependency
 from paddlecatch.planning.system import CatchSystem
 
-LOOK_AT = (0.35, 0.0, 0.45)  # m, world: the middle of the workspace
-DISTANCE = 2.6  # m from LOOK_AT
+LOOK_AT = (0.3, 0.0, 0.55)  # m, world: the middle of the workspace
+DISTANCE = 2.3  # m from LOOK_AT
 AZIMUTH_DEG = 150.0  # camera direction about +z (MuJoCo's convention)
 ELEVATION_DEG = -20.0  # looking down
 
