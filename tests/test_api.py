@@ -127,7 +127,7 @@ def test_evaluate_checks_its_arguments_before_any_worker_starts():
 
 
 def test_evaluate_is_the_function_even_after_the_module_is_imported():
-    import paddlecatch.evaluate  # noqa: F401  (the module of the same name)
+    import paddlecatch.evaluate  # the module of the same name
     from paddlecatch import evaluate
     from paddlecatch.evaluate import format_report
 

@@ -24,6 +24,7 @@ at ``max_time_s``, outcome ``timeout``).
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -60,7 +61,7 @@ class CatchEnv(gym.Env):
         throw_seed: its seed.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, config: CatchEnvConfig | None = None, render_mode: str | None = None,
                  **fields) -> None:
@@ -78,7 +79,7 @@ class CatchEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": 1.0 / (self.config.action_repeat * self.dt)}
         self.observation_space = observation_space(self.system, self.config)
         self.action_space = action_space(self.system, self.config)
-        self._max_ticks = int(round(self.config.max_time_s / self.dt))
+        self._max_ticks = round(self.config.max_time_s / self.dt)
         self.sim: Simulator | None = None
         self.scenario: Scenario | None = None
         self.throws: str | None = None
@@ -203,4 +204,4 @@ class CatchEnv(gym.Env):
         super().close()
 
 
-__all__ = ["CatchEnv", "RESET_OPTIONS"]
+__all__ = ["RESET_OPTIONS", "CatchEnv"]

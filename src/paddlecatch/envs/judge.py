@@ -59,8 +59,8 @@ class OutcomeJudge:
         physics = system.physics
         self.dt, self.tolerance = physics.dt, physics.contact_tolerance
         self.part_names = system.collision.names
-        self.gap_ticks = int(round(MAX_SEPARATION / self.dt))
-        self.hold_ticks = max(1, int(round(rest_hold_s / self.dt)))
+        self.gap_ticks = round(MAX_SEPARATION / self.dt)
+        self.hold_ticks = max(1, round(rest_hold_s / self.dt))
         self.arm_rest_speed = arm_rest_speed
         self.outcome, self.reason = IN_PLAY, ""
         self.first_contact_t: float | None = None
@@ -74,7 +74,7 @@ class OutcomeJudge:
         self._last_bounced = False
         self._run_counted = False
         self._rest_ticks = 0
-        self._creep = collections.deque(maxlen=max(3, int(round(CREEP_WINDOW / self.dt))))
+        self._creep = collections.deque(maxlen=max(3, round(CREEP_WINDOW / self.dt)))
 
     @property
     def ended(self) -> bool:
@@ -171,8 +171,8 @@ class OutcomeJudge:
         """The time limit ran out at ``t`` [s] with the ball still in play."""
         if not self.ended:
             where = "on the paddle" if self._rest_ticks else "not at rest on the paddle"
-            self.outcome, self.reason = TIMEOUT, f"the time limit ran out at t = {t:.3f} s " \
-                                                 f"with the ball {where}"
+            self.outcome = TIMEOUT
+            self.reason = f"the time limit ran out at t = {t:.3f} s with the ball {where}"
 
     def info(self, t: float) -> dict:
         """The ``info`` dict of a step at ``t`` [s] (fresh objects every call)."""
@@ -187,4 +187,4 @@ class OutcomeJudge:
         }
 
 
-__all__ = ["ENDINGS", "IN_PLAY", "OutcomeJudge", "SCENE_HALF_WIDTH", "SCENE_HEIGHT", "TIMEOUT"]
+__all__ = ["ENDINGS", "IN_PLAY", "SCENE_HALF_WIDTH", "SCENE_HEIGHT", "TIMEOUT", "OutcomeJudge"]
