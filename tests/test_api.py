@@ -140,6 +140,10 @@ def test_import_paddlecatch_is_light():
             "'numba' in sys.modules, 'pinocchio' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["simulate", "False", "False"]
+    core = ("import sys, paddlecatch.controller, paddlecatch.planner_controller, "
+            "paddlecatch.simulator, paddlecatch.episode_view; print('gymnasium' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", core], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False"]  # the core never imports the environments
     assert {"simulate", "evaluate", "Episode", "Controller"} <= set(paddlecatch.__all__)
     assert paddlecatch.Episode.__name__ == "Episode"
     with pytest.raises(AttributeError):

@@ -84,6 +84,9 @@ def test_reset_draws_the_throw_the_command_line_runs():
     assert np.allclose(obs["p_tip_world"], (0.45, 0.0, 0.45), atol=1e-3)  # paddle-up
     seen = {env.reset(seed=s)[1]["throws"] for s in range(12)}
     assert seen == {"human", "gentle", "toss"}
+    gentle_only = CatchEnv(throws="gentle")
+    assert gentle_only.config.throws == ("gentle",)
+    assert {gentle_only.reset(seed=s)[1]["throws"] for s in range(4)} == {"gentle"}
     a, _ = env.reset(seed=5)
     b, _ = env.reset(seed=5)
     for key in a:
