@@ -1,12 +1,15 @@
-"""Command line: ``paddlecatch run | scenarios | eval | crosscheck | urdf``. Thin: parse, configure, run, record, report."""
+"""Command line: ``paddlecatch run | scenarios | eval | crosscheck | view | video | urdf``.
+
+Thin: parse, configure, run, record, report. Bad input exits 2 with a message naming
+the field (nothing written); SIGINT and SIGTERM exit 130 and 143 with no temporary
+files or worker processes left (:mod:`paddlecatch.shutdown`).
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 from paddlecatch.ball.scenarios import (
@@ -19,6 +22,7 @@ from paddlecatch.ball.scenarios import (
 from paddlecatch.control.config import AFTER_REST_BEHAVIOURS
 from paddlecatch.exceptions import PaddlecatchError
 from paddlecatch.robot.profiles import PLANNED_PROFILES, PROFILES
+from paddlecatch.shutdown import exit_code, signals_as_interrupts
 
 EXIT_OK, EXIT_BAD_INPUT = 0, 2
 
@@ -33,21 +37,22 @@ def _finite_float(text: str) -> float:
     return value
 
 
-def _seed(text: str) -> int:
+def _int_at_least(text: str, low: int) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    if value < low:
+        raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
     return value
+
+
+def _seed(text: str) -> int:
+    return _int_at_least(text, 0)
 
 
 def _positive_int(text: str) -> int:
-    value = _seed(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+    return _int_at_least(text, 1)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -77,10 +82,31 @@ _THROWS_HELP = "human (default): human-like throws; gentle: lobs to a paddle hel
                "underhand tosses peaking inside the reach"
 
 
+DESCRIPTION = """A simulated Franka Panda with a paddle catches a thrown ball.
+
+commands:
+  run         plan and simulate one catch; write its data, plots and replay.html
+  scenarios   list the named scenarios and the random throw distributions
+  eval        run many random throws in parallel; write report.json
+  crosscheck  replay a run folder in MuJoCo and compare the outcomes
+  view        live 3D viewer of a run folder on localhost, with a time slider
+  video       render a run folder's episode.mp4 offscreen
+  urdf        write the composed robot URDF (arm + hand + paddle)
+
+The first run compiles the numba kernels (it says so; about a minute), later runs
+load them from the cache. Exit code 0 when a command completed, 2 on bad input."""
+
+
 def make_parser() -> argparse.ArgumentParser:
+    from paddlecatch.compile_notice import package_version
+
     robots = [*PROFILES, *PLANNED_PROFILES]
-    parser = _Parser(prog="paddlecatch", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = _Parser(prog="paddlecatch", description=DESCRIPTION,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version",
+                        version=f"paddlecatch {package_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
+                                metavar="COMMAND")
 
     run = sub.add_parser("run", help="plan and simulate one catch; write the episode files")
     run.add_argument("scenario", nargs="?", default=None,
@@ -105,7 +131,8 @@ def make_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=_seed, default=0, help="first seed (default 0)")
     ev.add_argument("--throws", choices=tuple(THROW_DISTRIBUTIONS), default="human",
                     help=f"throw distribution: {_THROWS_HELP}")
-    ev.add_argument("--jobs", type=_positive_int, default=None, help="processes (default: cores)")
+    ev.add_argument("--jobs", type=_positive_int, default=None,
+                    help="worker processes (default and at most: the cores)")
     ev.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
     ev.add_argument("--slowdown", type=_finite_float, help="slowdown time T_s [s]")
     ev.add_argument("--out", type=Path, default=Path("runs/eval"), help="output folder")
@@ -136,16 +163,19 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    command = {"run": cmd_run, "scenarios": cmd_scenarios, "eval": cmd_eval,
+               "view": cmd_view, "video": cmd_video, "urdf": cmd_urdf,
+               "crosscheck": cmd_crosscheck}[args.command]
     try:
-        return {"run": cmd_run, "scenarios": cmd_scenarios, "eval": cmd_eval,
-                "view": cmd_view, "video": cmd_video, "urdf": cmd_urdf,
-                "crosscheck": cmd_crosscheck}[args.command](args)
-    except PaddlecatchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
+        with signals_as_interrupts():
+            try:
+                return command(args)
+            except PaddlecatchError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+    except KeyboardInterrupt as exc:  # SIGINT or SIGTERM: cleaned up on the way here
         print("interrupted", file=sys.stderr)
-        return 130
+        return exit_code(exc)
 
 
 def _resolve_scenario(args):
@@ -167,9 +197,11 @@ def _resolve_scenario(args):
 
 
 def cmd_run(args) -> int:
+    from paddlecatch import compile_notice
     from paddlecatch.configure import build_system
     from paddlecatch.episode import check_start, run_episode, with_start_pose
     from paddlecatch.outcome import summarize
+    from paddlecatch.output_folder import staged
     from paddlecatch.planning.realtime import plan_realtime
     from paddlecatch.recording import save_episode
     from paddlecatch.report import format_summary
@@ -179,27 +211,27 @@ def cmd_run(args) -> int:
     scenario = spec.scenario
     default_name = scenario.name if scenario.seed is None else f"random-{scenario.seed}"
     out = args.out or Path("runs") / default_name
-    # load the compiled kernels and build the arm's caches first (as a controller
-    # would before the throw), so planning_ms is the plan's own time: other throws,
-    # a fast one and slow ones (many candidates)
-    check_start(system, scenario)  # bad input: before any work, nothing written
-    posed = with_start_pose(system, scenario)
-    warm_up = [get_scenario(name) for name in ("side", "short-drop")]
-    warm_up += [get_scenario("random", seed, "gentle") for seed in (0, 1)]
-    for warm in warm_up:
-        plan_realtime(posed, warm.initial_state())
-    episode = run_episode(posed, scenario)
-    summary = summarize(episode)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".paddlecatch-", dir=out.parent) as tmp:
-        files = save_episode(episode, summary, tmp)
+    # the whole run is written into a temporary sibling of `out`, swapped in at the end
+    with staged(out) as stage:  # a bad --out: exit 2 before any work
+        check_start(system, scenario)  # bad input: before any work, nothing written
+        compile_notice.announce()
+        # load the compiled kernels and build the arm's caches first (as a controller
+        # would before the throw), so planning_ms is the plan's own time: other throws,
+        # a fast one and slow ones (many candidates)
+        posed = with_start_pose(system, scenario)
+        warm_up = [get_scenario(name) for name in ("side", "short-drop")]
+        warm_up += [get_scenario("random", seed, "gentle") for seed in (0, 1)]
+        for warm in warm_up:
+            plan_realtime(posed, warm.initial_state())
+        episode = run_episode(posed, scenario)
+        compile_notice.mark_compiled()
+        summary = summarize(episode)
+        save_episode(episode, summary, stage.path)
         if not args.no_plots:
-            files += _plots(tmp, episode, summary)
+            _plots(stage.path, episode, summary)
         if not args.no_replay:
-            files += _replay(tmp)
-        out.mkdir(parents=True, exist_ok=True)
-        for f in files:
-            shutil.move(str(f), out / Path(f).name)
+            _replay(stage.path)
+        stage.commit()
     print(format_summary(summary, out))
     return EXIT_OK
 
@@ -227,10 +259,10 @@ def _replay(folder) -> list[Path]:
 
 
 def _run_dir(path: Path) -> Path:
-    from paddlecatch.exceptions import ConfigError
+    """``path`` when it is a complete run folder (RecordingError otherwise: exit 2)."""
+    from paddlecatch.recording import load_episode
 
-    if not (path / "episode.npz").is_file():
-        raise ConfigError("DIR", f"{path} holds no episode.npz", "a folder written by paddlecatch run")
+    load_episode(path)
     return path
 
 
@@ -270,19 +302,41 @@ def cmd_scenarios(args) -> int:
 
 
 def cmd_eval(args) -> int:
+    from paddlecatch import compile_notice
     from paddlecatch.configure import build_system
-    from paddlecatch.evaluate import evaluate, format_report, write_report
+    from paddlecatch.evaluate import (
+        REPORT_NAME,
+        available_cores,
+        evaluate,
+        format_report,
+        write_report,
+    )
+    from paddlecatch.output_folder import staged
+    from paddlecatch.shutdown import received
 
     build_system(args.robot, args.slowdown)  # validate before starting workers
     if args.crosscheck:
         from paddlecatch.mujoco_world import import_mujoco
 
         import_mujoco()  # fail now, not in every worker
-    report = evaluate(args.n, args.seed, args.jobs, args.robot, args.slowdown, progress=True,
-                      throws=args.throws, crosscheck=args.crosscheck)
-    path = write_report(report, args.out)
+    cores = available_cores()
+    if args.jobs is not None and args.jobs > cores:
+        print(f"warning: --jobs {args.jobs} is more than the {cores} cores; using {cores}",
+              file=sys.stderr)
+    with staged(args.out) as stage:  # a bad --out: exit 2 before any work
+        compile_notice.announce()
+        report = evaluate(args.n, args.seed, args.jobs, args.robot, args.slowdown,
+                          progress=True, throws=args.throws, crosscheck=args.crosscheck,
+                          partial_on_interrupt=True)
+        write_report(report, stage.path)
+        stage.commit()
+    path = args.out / REPORT_NAME
     print(format_report(report))
     print(f"report: {path}")
+    if report.get("partial"):
+        print(f"interrupted: a partial report of the first {report['n']} of "
+              f"{report['n_requested']} throws in {path}", file=sys.stderr)
+        return exit_code(KeyboardInterrupt(), received())
     return EXIT_OK
 
 
@@ -298,10 +352,12 @@ def cmd_crosscheck(args) -> int:
 
 
 def cmd_urdf(args) -> int:
+    from paddlecatch.output_file import staged_file
     from paddlecatch.robot.urdf import write_urdf
 
-    path = write_urdf(args.out, mesh_paths=args.mesh_paths)
-    print(f"wrote {path}")
+    with staged_file(args.out) as tmp:  # a bad --out: exit 2 before any work
+        write_urdf(tmp, mesh_paths=args.mesh_paths)
+    print(f"wrote {args.out}")
     return EXIT_OK
 
 

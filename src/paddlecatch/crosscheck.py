@@ -30,9 +30,7 @@ robot geoms. Agreement compares classes: caught, released, blocked, not caught.
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -484,45 +482,16 @@ def crosscheck_episode(episode) -> CrosscheckResult:
     )
 
 
-RUN_ARRAYS = ("t", "q", "dq", "ball_pos", "ball_vel", "ball_spin")
-
-
 def load_run(folder: str | Path) -> tuple[dict[str, np.ndarray], dict]:
-    """The arrays and summary of a run folder, checked.
+    """The arrays and summary of a run folder, checked (:func:`paddlecatch.recording.load_episode`).
 
     Raises:
         RecordingError: the folder, ``episode.npz`` or ``summary.json`` is
             missing or damaged.
     """
-    from paddlecatch.recording import NPZ_NAME, SUMMARY_NAME
+    from paddlecatch.recording import load_episode
 
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise RecordingError(folder, "no such run folder")
-    for name in (NPZ_NAME, SUMMARY_NAME):
-        if not (folder / name).is_file():
-            raise RecordingError(folder, f"holds no {name} (a folder written by paddlecatch run)")
-    try:
-        with np.load(folder / NPZ_NAME) as npz:
-            missing = [k for k in RUN_ARRAYS if k not in npz.files]
-            if missing:
-                raise RecordingError(folder / NPZ_NAME, f"lacks {', '.join(missing)}")
-            data = {k: np.asarray(npz[k]) for k in RUN_ARRAYS}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise RecordingError(folder / NPZ_NAME, f"damaged ({exc})") from None
-    try:
-        summary = json.loads((folder / SUMMARY_NAME).read_text())
-    except (OSError, ValueError) as exc:
-        raise RecordingError(folder / SUMMARY_NAME, f"damaged ({exc})") from None
-    if not isinstance(summary, dict) or "outcome" not in summary:
-        raise RecordingError(folder / SUMMARY_NAME, "has no outcome")
-    n = len(data["t"])
-    shapes = {"q": (n, 7), "dq": (n, 7), "ball_pos": (n, 3), "ball_vel": (n, 3),
-              "ball_spin": (n, 3)}
-    for key, shape in shapes.items():
-        if data[key].shape != shape:
-            raise RecordingError(folder / NPZ_NAME, f"{key} has shape {data[key].shape}, not {shape}")
-    return data, summary
+    return load_episode(folder)
 
 
 def run_parameters(summary: dict) -> tuple[PhysicsConfig, PaddleGeometry]:

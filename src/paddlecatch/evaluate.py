@@ -32,12 +32,15 @@ def _init(robot: str, slowdown: float | None, throws: str = "human",
     fill the cores), and a warm-up plan so no throw's planning time includes
     loading the compiled kernels."""
     global _SYSTEM, _THROWS, _CROSSCHECK
+    import signal
+
     import numba
 
     from paddlecatch.ball.scenarios import get_scenario
     from paddlecatch.configure import build_system
     from paddlecatch.planning.realtime import plan_realtime
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends the workers (shutdown.py)
     numba.set_num_threads(1)
     _THROWS = throws
     _SYSTEM = build_system(robot, slowdown)
@@ -119,35 +122,121 @@ def _stats(values: list[float]) -> dict | None:
             "n": int(len(vals))}
 
 
-def _progress(done: int, total: int, start: float) -> None:
-    width = 30
-    filled = int(width * done / total)
-    elapsed = time.perf_counter() - start
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {elapsed:5.0f} s")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
+class _Progress:
+    """The progress bar on stderr, one line rewritten in place."""
+
+    WIDTH = 30
+
+    def __init__(self, total: int, start: float) -> None:
+        self.total, self.start, self.open = total, start, False
+
+    def show(self, done: int) -> None:
+        filled = int(self.WIDTH * done / self.total)
+        elapsed = time.perf_counter() - self.start
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{self.total} "
+                         f"{elapsed:5.0f} s")
+        self.open = done < self.total
+        if not self.open:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    def end_line(self) -> None:
+        """End an unfinished bar's line (before anything else is printed)."""
+        if self.open:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+            self.open = False
+
+
+def available_cores() -> int:
+    """The cores this process may run on."""
+    if hasattr(os, "process_cpu_count"):  # Python >= 3.13
+        return os.process_cpu_count() or 1
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0)) or 1
+    return os.cpu_count() or 1
+
+
+WORKERS_STOP_S = 5.0  # s: an interrupted evaluation ends its workers within this
+
+
+def stop_workers(pool: ProcessPoolExecutor, timeout_s: float = WORKERS_STOP_S) -> None:
+    """End ``pool``'s worker processes now (SIGTERM, then SIGKILL), dropping their work."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + 0.6 * timeout_s
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in processes:
+        if proc.is_alive():
+            proc.kill()
+            proc.join(0.2 * timeout_s)
 
 
 def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = "ideal",
              slowdown: float | None = None, progress: bool = False, throws: str = "human",
-             crosscheck: bool = False) -> dict:
+             crosscheck: bool = False, partial_on_interrupt: bool = False) -> dict:
     """Run ``n`` random throws of distribution ``throws`` and return the report dict
-    (with a ``crosscheck`` block when ``crosscheck``: MuJoCo replays every episode)."""
-    jobs = jobs or os.cpu_count() or 1
+    (with a ``crosscheck`` block when ``crosscheck``: MuJoCo replays every episode).
+
+    ``jobs`` worker processes (default and at most :func:`available_cores`, at most
+    ``n``). On a KeyboardInterrupt (SIGINT, or SIGTERM under
+    :func:`paddlecatch.shutdown.signals_as_interrupts`) the workers are ended at once;
+    with ``partial_on_interrupt`` and at least one throw done, the report of the throws
+    done (seeds ``seed`` .. ``seed + k - 1``, in order) is returned with
+    ``partial: true`` and ``n_requested``, otherwise the interrupt propagates.
+    """
+    from paddlecatch.compile_notice import mark_compiled
+    from paddlecatch.shutdown import sigint_ignored
+
+    jobs = max(1, min(jobs or available_cores(), available_cores(), n))
     seeds = list(range(seed, seed + n))
     start = time.perf_counter()
     results = []
+    bar = _Progress(n, start) if progress else None
     # spawn, not fork: the compiled planner runs its own threads, which a fork would not carry
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, initializer=_init, initargs=(robot, slowdown, throws, crosscheck),
-                             mp_context=context) as pool:
-        for i, res in enumerate(pool.map(run_seed, seeds, chunksize=1), start=1):
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_init,
+                               initargs=(robot, slowdown, throws, crosscheck), mp_context=context)
+    try:
+        with sigint_ignored():  # the workers inherit it: a Ctrl-C reaches the parent only
+            it = pool.map(run_seed, seeds, chunksize=1)
+        for i, res in enumerate(it, start=1):
             results.append(res)
-            if progress:
-                _progress(i, n, start)
+            if i == 1:
+                mark_compiled()
+            if bar:
+                bar.show(i)
+    except KeyboardInterrupt:
+        stop_workers(pool)
+        if bar:
+            bar.end_line()
+        if not (partial_on_interrupt and results):
+            raise
+    except BaseException:
+        stop_workers(pool)
+        if bar:
+            bar.end_line()
+        raise
+    else:
+        pool.shutdown()
+    report = _report(results, robot, throws, seed, slowdown, time.perf_counter() - start)
+    if len(results) < n:
+        report["partial"] = True
+        report["n_requested"] = n
+    if crosscheck:
+        report["crosscheck"] = crosscheck_block(results)
+    return report
+
+
+def _report(results: list[dict], robot: str, throws: str, seed: int, slowdown: float | None,
+            wall_s: float) -> dict:
+    n = len(results)
     counts = Counter(r["outcome"] for r in results)
-    report = {
+    return {
         "format_version": 1,
         "robot": robot, "throws": throws, "n": n, "first_seed": seed, "slowdown": slowdown,
         "counts": dict(sorted(counts.items())),
@@ -161,19 +250,19 @@ def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = 
         "failures": [{"seed": r["seed"], "outcome": r["outcome"], "reason": r["reason"]}
                      for r in results if r["outcome"] != "caught"],
         "per_throw": [{k: r[k] for k in PER_THROW if k in r} for r in results],
-        "wall_s": time.perf_counter() - start,
+        "wall_s": wall_s,
     }
-    if crosscheck:
-        report["crosscheck"] = crosscheck_block(results)
-    return report
+
+
+REPORT_NAME = "report.json"
 
 
 def write_report(report: dict, out_dir: str | Path) -> Path:
     """Write ``report.json`` into ``out_dir`` (atomically)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "report.json"
-    tmp = out / ".report.json.tmp"
+    path = out / REPORT_NAME
+    tmp = out / f".{REPORT_NAME}.tmp"
     tmp.write_text(json.dumps(report, indent=2) + "\n")
     os.replace(tmp, path)
     return path
@@ -181,7 +270,10 @@ def write_report(report: dict, out_dir: str | Path) -> Path:
 
 def format_report(r: dict) -> str:
     """The report as a text table."""
-    lines = [f"{r['n']} random throws ({r.get('throws', 'human')}, seeds {r['first_seed']}.."
+    lines = []
+    if r.get("partial"):
+        lines += [f"PARTIAL: interrupted after {r['n']} of {r['n_requested']} throws", ""]
+    lines += [f"{r['n']} random throws ({r.get('throws', 'human')}, seeds {r['first_seed']}.."
              f"{r['first_seed'] + r['n'] - 1}), robot {r['robot']}: "
              f"{100 * r['share_caught']:.1f} % caught", "",
              f"{'outcome':<14}{'count':>7}{'share':>9}"]

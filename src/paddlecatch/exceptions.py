@@ -17,11 +17,13 @@ class ConfigError(PaddlecatchError, ValueError):
 
     Attributes:
         field: dotted name of the offending field (e.g. ``ball.p_world``).
+        message: what is wrong with it.
         valid: human-readable description of the valid range or options.
     """
 
     def __init__(self, field: str, message: str, valid: str | None = None) -> None:
         self.field = field
+        self.message = message
         self.valid = valid
         text = f"{field}: {message}"
         if valid:

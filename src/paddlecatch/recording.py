@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 from paddlecatch.episode import Episode
+from paddlecatch.exceptions import RecordingError
 
 NPZ_NAME, CSV_NAME, SUMMARY_NAME = "episode.npz", "episode.csv", "summary.json"
 
@@ -80,10 +83,85 @@ def save_episode(ep: Episode, summary: dict, out_dir: str | Path) -> list[Path]:
     return paths
 
 
+#: arrays every reader of a run folder needs, with their shapes (None: the row count)
+REQUIRED_ARRAYS = {
+    "t": (None,), "q": (None, 7), "dq": (None, 7), "tip_pos": (None, 3), "tip_vel": (None, 3),
+    "tip_rot": (None, 3, 3), "ball_pos": (None, 3), "ball_vel": (None, 3),
+    "ball_spin": (None, 3), "phase": (None,), "contact": (None,),
+}
+#: summary.json fields every reader needs
+REQUIRED_SUMMARY = ("outcome", "ball_radius", "paddle_radius", "paddle_thickness")
+_NUMBER = (int, float)
+#: what reading a truncated, empty or foreign .npz raises
+DAMAGED_ZIP = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
+
+
+def _load_arrays(path: Path) -> dict[str, np.ndarray]:
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            data = {k: np.asarray(npz[k]) for k in npz.files}
+    except FileNotFoundError:
+        raise RecordingError(path.parent, f"holds no {NPZ_NAME} (a folder written by "
+                             "paddlecatch run)") from None
+    except DAMAGED_ZIP as exc:
+        raise RecordingError(path, "damaged, not a complete episode file "
+                             f"({exc or type(exc).__name__})") from None
+    if not isinstance(data, dict) or not data:
+        raise RecordingError(path, "damaged, holds no arrays")
+    missing = [k for k in REQUIRED_ARRAYS if k not in data]
+    if missing:
+        raise RecordingError(path, f"lacks {', '.join(missing)} (not written by paddlecatch run)")
+    n = len(data["t"]) if data["t"].ndim == 1 else -1
+    if n < 2:
+        raise RecordingError(path, f"t has shape {data['t'].shape}, not (N,) with N >= 2")
+    for key, shape in REQUIRED_ARRAYS.items():
+        want = tuple(n if s is None else s for s in shape)
+        if data[key].shape != want:
+            raise RecordingError(path, f"{key} has shape {data[key].shape}, not {want}")
+        if key != "contact" and not np.issubdtype(data[key].dtype, np.number):
+            raise RecordingError(path, f"{key} holds {data[key].dtype}, not numbers")
+    if "predicted_ball_pos" in data:
+        pred = data["predicted_ball_pos"]
+        if pred.ndim != 2 or pred.shape[1:] != (3,):
+            raise RecordingError(path, f"predicted_ball_pos has shape {pred.shape}, not (M, 3)")
+    else:
+        data["predicted_ball_pos"] = np.zeros((0, 3))
+    return data
+
+
+def _load_summary(path: Path) -> dict:
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RecordingError(path.parent, f"holds no {SUMMARY_NAME} (a folder written by "
+                             "paddlecatch run)") from None
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError is a ValueError
+        raise RecordingError(path, f"damaged, not JSON ({exc})") from None
+    if not isinstance(summary, dict):
+        raise RecordingError(path, "holds no JSON object (not written by paddlecatch run)")
+    missing = [k for k in REQUIRED_SUMMARY if k not in summary]
+    if missing:
+        raise RecordingError(path, f"lacks {', '.join(missing)} (not written by paddlecatch run)")
+    if not isinstance(summary["outcome"], str):
+        raise RecordingError(path, f"outcome is {summary['outcome']!r}, not a name")
+    for key in REQUIRED_SUMMARY[1:]:
+        value = summary[key]
+        if isinstance(value, bool) or not isinstance(value, _NUMBER) or not value > 0:
+            raise RecordingError(path, f"{key} is {value!r}, not a positive number [m]")
+    return summary
+
+
 def load_episode(out_dir: str | Path) -> tuple[dict[str, np.ndarray], dict]:
-    """Arrays of ``episode.npz`` and the ``summary.json`` dict from a run folder."""
+    """Arrays of ``episode.npz`` and the ``summary.json`` dict from a run folder, checked.
+
+    Raises:
+        RecordingError: the folder is missing, not a run folder, or its files are
+            damaged (naming the file and what is wrong).
+    """
     out = Path(out_dir)
-    with np.load(out / NPZ_NAME) as npz:
-        data = {k: npz[k] for k in npz.files}
-    summary = json.loads((out / SUMMARY_NAME).read_text())
+    if not out.is_dir():
+        raise RecordingError(out, "no such run folder" if not out.exists() else
+                             "not a folder (a run folder written by paddlecatch run)")
+    data = _load_arrays(out / NPZ_NAME)
+    summary = _load_summary(out / SUMMARY_NAME)
     return data, summary

@@ -71,6 +71,31 @@ TOP_KEYS = ("name", "description", "ball", "arm", *OPTIONAL_TABLES)
 START_POSES = ("ready", "paddle-up")
 
 
+NAME_CHARS = "-_.+"
+NAME_MAX = 64
+NAME_VALID = (f"1-{NAME_MAX} letters, digits and {' '.join(NAME_CHARS)}, not starting with a dot; "
+              "it names the output folder runs/<name>")
+
+
+def check_name(name: str, given: bool = True) -> None:
+    """Reject a scenario name that is not a plain folder name (``../x``, ``/abs``, ``.hidden``)."""
+    problem = None
+    odd = [c for c in name if not (c.isalnum() or c in NAME_CHARS)]
+    if not name:
+        problem = "is empty"
+    elif "/" in name or "\\" in name or name in (".", ".."):
+        problem = "is a path, not a name"
+    elif name.startswith("."):
+        problem = "starts with a dot"
+    elif odd:
+        problem = f"holds {odd[0]!r}"
+    elif len(name) > NAME_MAX:
+        problem = f"is {len(name)} characters long"
+    if problem:
+        how = "" if given else " (taken from the file name: set name = \"...\" in the file)"
+        raise ScenarioError("name", f"{name!r} {problem}{how}", NAME_VALID)
+
+
 def _start_pose(arm) -> tuple[float, ...] | None:
     """The ``[arm]`` table: a named start pose or seven joint angles within Franka's range."""
     from paddlecatch.ball.scenarios import PADDLE_UP_POSE
@@ -188,6 +213,7 @@ def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
     for key, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
             raise ScenarioError(key, f"got {value!r}", "a string")
+    check_name(name, given="name" in doc)
     q_start = _start_pose(doc["arm"]) if "arm" in doc else None
     return ScenarioSpec(Scenario(name, description, p, v, q_start=q_start), overrides)
 

@@ -35,6 +35,13 @@ from paddlecatch.robot.paddle import PaddleGeometry
 from paddlecatch.robot.urdf import compose_urdf
 
 REPLAY_NAME = "replay.html"
+PHASE_NAMES = ("waiting", "intercept", "decelerate", "level & hold", "frozen", "settle")
+
+
+def phase_name(phase) -> str:
+    """The name of a recorded ``phase`` value (its number when unknown)."""
+    k = int(phase)
+    return PHASE_NAMES[k] if 0 <= k < len(PHASE_NAMES) else str(k)
 FRAME_RATE_HZ = 100.0  # replay frames per second of episode time
 JOINT_NAMES = tuple(f"panda_joint{i}" for i in range(1, 8))
 

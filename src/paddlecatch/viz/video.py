@@ -26,7 +26,12 @@ import numpy as np
 
 from paddlecatch.exceptions import ConfigError, PaddlecatchError
 from paddlecatch.recording import load_episode
-from paddlecatch.viz.replay import MissingDependency, frame_catch, paddle_geometry
+from paddlecatch.viz.replay import (
+    MissingDependency,
+    frame_catch,
+    paddle_geometry,
+    phase_name,
+)
 
 VIDEO_NAME = "episode.mp4"
 GL_BACKENDS = ("egl", "osmesa")
@@ -34,7 +39,6 @@ DEBIAN_GL_PACKAGES = {
     "egl": ("libegl1", "libegl-mesa0", "libgl1-mesa-dri"),
     "osmesa": ("libosmesa6",),
 }
-PHASE_NAMES = ("waiting", "intercept", "decelerate", "level & hold", "frozen")
 
 PATH_RGBA = (0.16, 0.43, 0.90, 0.9)
 TRAIL_RGBA = (0.59, 0.63, 0.16, 1.0)
@@ -272,7 +276,7 @@ def render_video(run_dir: str | Path, fps: float = 30, size: tuple[int, int] = (
             scene.pose(data["q"][row], data["ball_pos"][row], bool(data["contact"][row]))
             renderer.update_scene(scene.data, camera)
             overlay.draw(renderer.scene, int(row))
-            text = f"t = {t[row]:.3f} s   {PHASE_NAMES[int(data['phase'][row])]}"
+            text = f"t = {t[row]:.3f} s   {phase_name(data['phase'][row])}"
             text += "   CONTACT" if data["contact"][row] else ""
             writer.send(np.ascontiguousarray(_caption(renderer.render(), text)))
         writer.close()

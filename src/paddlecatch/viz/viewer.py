@@ -18,11 +18,11 @@ from paddlecatch.recording import load_episode
 from paddlecatch.viz.replay import (
     ReplayScene,
     frame_indices,
+    phase_name,
     require_viser,
     set_camera,
 )
 
-PHASE_NAMES = ("waiting", "intercept", "decelerate", "level & hold", "frozen")
 SPEEDS = ("0.1x", "0.25x", "0.5x", "1x", "2x")
 TICK_S = 1.0 / 30.0  # wall-clock period of the playback loop [s]
 
@@ -57,7 +57,7 @@ class TimelineViewer:
         row = int(np.clip(np.searchsorted(self.t, t - 5e-4), 0, len(self.t) - 1))
         with self._lock:
             self.scene.show(row)
-            phase = PHASE_NAMES[int(self.data["phase"][row])]
+            phase = phase_name(self.data["phase"][row])
             self.status.value = phase + (" - contact" if self.data["contact"][row] else "")
 
     def tick(self, dt_wall: float) -> None:
