@@ -22,7 +22,7 @@ from paddlecatch.ball.scenarios import (
 from paddlecatch.control.config import AFTER_REST_BEHAVIOURS
 from paddlecatch.exceptions import PaddlecatchError
 from paddlecatch.robot.profiles import PLANNED_PROFILES, PROFILES
-from paddlecatch.shutdown import exit_code, signals_as_interrupts
+from paddlecatch.shutdown import exit_code, received, signals_as_interrupts
 
 EXIT_OK, EXIT_BAD_INPUT = 0, 2
 
@@ -176,6 +176,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:  # SIGINT or SIGTERM: cleaned up on the way here
         print("interrupted", file=sys.stderr)
         return exit_code(exc)
+    except Exception:
+        if received() is None:
+            raise
+        # the signal's exception surfaced as another (a compiled kernel's SystemError)
+        print("interrupted", file=sys.stderr)
+        return exit_code(KeyboardInterrupt(), received())
 
 
 def _resolve_scenario(args):
@@ -312,7 +318,6 @@ def cmd_eval(args) -> int:
         write_report,
     )
     from paddlecatch.output_folder import staged
-    from paddlecatch.shutdown import received
 
     build_system(args.robot, args.slowdown)  # validate before starting workers
     if args.crosscheck:
@@ -329,7 +334,7 @@ def cmd_eval(args) -> int:
                           progress=True, throws=args.throws, crosscheck=args.crosscheck,
                           partial_on_interrupt=True)
         write_report(report, stage.path)
-        stage.commit()
+        stage.commit(interrupted_too=report.get("partial", False))
     path = args.out / REPORT_NAME
     print(format_report(report))
     print(f"report: {path}")

@@ -157,6 +157,13 @@ def available_cores() -> int:
     return os.cpu_count() or 1
 
 
+def worker_count(jobs: int | None, n: int) -> int:
+    """Worker processes for ``n`` throws: ``jobs`` (default the cores), at most the cores
+    and at most ``n``."""
+    cores = available_cores()
+    return max(1, min(jobs or cores, cores, n))
+
+
 WORKERS_STOP_S = 5.0  # s: an interrupted evaluation ends its workers within this
 
 
@@ -190,9 +197,9 @@ def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = 
     ``partial: true`` and ``n_requested``, otherwise the interrupt propagates.
     """
     from paddlecatch.compile_notice import mark_compiled
-    from paddlecatch.shutdown import sigint_ignored
+    from paddlecatch.shutdown import acknowledge, cleanup_on_exit, received, sigint_ignored
 
-    jobs = max(1, min(jobs or available_cores(), available_cores(), n))
+    jobs = worker_count(jobs, n)
     seeds = list(range(seed, seed + n))
     start = time.perf_counter()
     results = []
@@ -202,25 +209,24 @@ def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = 
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_init,
                                initargs=(robot, slowdown, throws, crosscheck), mp_context=context)
     try:
-        with sigint_ignored():  # the workers inherit it: a Ctrl-C reaches the parent only
-            it = pool.map(run_seed, seeds, chunksize=1)
-        for i, res in enumerate(it, start=1):
-            results.append(res)
-            if i == 1:
-                mark_compiled()
-            if bar:
-                bar.show(i)
-    except KeyboardInterrupt:
+        with cleanup_on_exit(lambda: stop_workers(pool, 1.0)):
+            with sigint_ignored():  # the workers inherit it: a Ctrl-C reaches the parent only
+                it = pool.map(run_seed, seeds, chunksize=1)
+            for i, res in enumerate(it, start=1):
+                results.append(res)
+                if i == 1:
+                    mark_compiled()
+                if bar:
+                    bar.show(i)
+    except BaseException as exc:
+        if received() is not None:
+            acknowledge()  # in hand: stopping the workers may take a few seconds
         stop_workers(pool)
         if bar:
             bar.end_line()
-        if not (partial_on_interrupt and results):
+        interrupted = isinstance(exc, KeyboardInterrupt) or received() is not None
+        if not (interrupted and partial_on_interrupt and results):
             raise
-    except BaseException:
-        stop_workers(pool)
-        if bar:
-            bar.end_line()
-        raise
     else:
         pool.shutdown()
     report = _report(results, robot, throws, seed, slowdown, time.perf_counter() - start)

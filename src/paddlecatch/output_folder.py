@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from paddlecatch.exceptions import ConfigError
-from paddlecatch.shutdown import signals_deferred
+from paddlecatch.shutdown import Interrupted, cleanup_on_exit, received, signals_deferred
 
 #: what paddlecatch writes into a run or report folder (a test checks the writers' names)
 RUN_DATA = ("episode.npz", "summary.json")
@@ -113,14 +113,21 @@ class Stage:
         self._created, self._option = created, option
         self.committed = False
 
-    def commit(self) -> None:
+    def commit(self, interrupted_too: bool = False) -> None:
         """Put the staged folder in place of the target, whole.
+
+        Args:
+            interrupted_too: commit even after a SIGINT or SIGTERM (a partial result
+                that says so); otherwise an interrupted command never commits.
 
         Raises:
             ConfigError: the target changed since :func:`staged` checked it and may no
                 longer be replaced.
+            Interrupted: a signal arrived (and ``interrupted_too`` is false).
         """
         with signals_deferred():  # never half-swapped
+            if received() is not None and not interrupted_too:
+                raise Interrupted(received())
             check_replaceable(self.target, self._option)
             old = self.path.with_name(self.path.name + "-old")
             had_old = self.target.exists()
@@ -167,6 +174,7 @@ def staged(out: str | Path, option: str = "--out") -> Iterator[Stage]:
                               f"({exc.strerror or exc})", VALID) from None
     stage = Stage(target, path, created, option)
     try:
-        yield stage
+        with cleanup_on_exit(stage.discard):
+            yield stage
     finally:
         stage.discard()

@@ -77,23 +77,33 @@ NAME_VALID = (f"1-{NAME_MAX} letters, digits and {' '.join(NAME_CHARS)}, not sta
               "it names the output folder runs/<name>")
 
 
-def check_name(name: str, given: bool = True) -> None:
-    """Reject a scenario name that is not a plain folder name (``../x``, ``/abs``, ``.hidden``)."""
-    problem = None
+def _name_problem(name: str) -> str | None:
     odd = [c for c in name if not (c.isalnum() or c in NAME_CHARS)]
     if not name:
-        problem = "is empty"
-    elif "/" in name or "\\" in name or name in (".", ".."):
-        problem = "is a path, not a name"
-    elif name.startswith("."):
-        problem = "starts with a dot"
-    elif odd:
-        problem = f"holds {odd[0]!r}"
-    elif len(name) > NAME_MAX:
-        problem = f"is {len(name)} characters long"
+        return "is empty"
+    if "/" in name or "\\" in name or name in (".", ".."):
+        return "is a path, not a name"
+    if name.startswith("."):
+        return "starts with a dot"
+    if odd:
+        return f"holds {odd[0]!r}"
+    if len(name) > NAME_MAX:
+        return f"is {len(name)} characters long"
+    return None
+
+
+def check_name(name: str) -> None:
+    """Reject a scenario name that is not a plain folder name (``../x``, ``/abs``, ``.hidden``)."""
+    problem = _name_problem(name)
     if problem:
-        how = "" if given else " (taken from the file name: set name = \"...\" in the file)"
-        raise ScenarioError("name", f"{name!r} {problem}{how}", NAME_VALID)
+        raise ScenarioError("name", f"{name!r} {problem}", NAME_VALID)
+
+
+def default_name(source: str) -> str:
+    """The name of a file without ``name``: its stem, made a valid name."""
+    stem = "".join(c if c.isalnum() or c in NAME_CHARS else "-" for c in Path(source).stem)
+    stem = stem.strip("-.")[:NAME_MAX]
+    return stem if _name_problem(stem) is None else "scenario"
 
 
 def _start_pose(arm) -> tuple[float, ...] | None:
@@ -208,12 +218,12 @@ def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
     if p[2] < radius:
         raise ScenarioError("ball.p_world", f"z = {p[2]} is below the ground",
                             f"z >= the ball radius, {radius} m")
-    name = doc.get("name", Path(source).stem)
+    name = doc.get("name", default_name(source))
     description = doc.get("description", f"from {source}")
     for key, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
             raise ScenarioError(key, f"got {value!r}", "a string")
-    check_name(name, given="name" in doc)
+    check_name(name)
     q_start = _start_pose(doc["arm"]) if "arm" in doc else None
     return ScenarioSpec(Scenario(name, description, p, v, q_start=q_start), overrides)
 
