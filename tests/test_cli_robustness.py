@@ -249,7 +249,7 @@ def test_help_lists_every_command(capsys):
     text = capsys.readouterr().out
     commands = make_parser()._subparsers._group_actions[0].choices
     for name in commands:
-        assert re.search(rf"^\s+{name}\s", text, re.M), name
+        assert re.search(rf"^\s+{name}\s", text, re.MULTILINE), name
     assert {"view", "video", "crosscheck"} <= set(commands)
 
 

@@ -25,12 +25,12 @@ def test_there_are_examples_and_the_readme_names_each():
 
 
 def test_the_readme_scenario_file_is_the_shipped_one():
-    block = re.search(r"```toml\n(.*?)```", README, re.S).group(1)
+    block = re.search(r"```toml\n(.*?)```", README, re.DOTALL).group(1)
     assert block == (ROOT / "examples" / "my_throw.toml").read_text()
 
 
 def test_the_readme_command_lines_parse():
-    lines = [m.group(1) for m in re.finditer(r"^    (paddlecatch .*?)(?:\s+#.*)?$", README, re.M)]
+    lines = [m.group(1) for m in re.finditer(r"^    (paddlecatch .*?)(?:\s+#.*)?$", README, re.MULTILINE)]
     assert len(lines) >= 10
     parser = make_parser()
     for line in lines:

@@ -72,9 +72,8 @@ def test_a_folder_paddlecatch_did_not_write_is_never_replaced(tmp_path, files, w
     out.mkdir()
     for name in files:
         (out / name).write_text("precious")
-    with pytest.raises(ConfigError, match="--out") as exc:
-        with staged(out):
-            pass
+    with pytest.raises(ConfigError, match="--out") as exc, staged(out):
+        pass
     assert words in str(exc.value) and str(out) in str(exc.value)
     assert sorted(p.name for p in out.iterdir()) == sorted(files)
     assert _no_stage_left(tmp_path)
@@ -104,9 +103,9 @@ def test_the_current_folder_and_the_root_are_refused(tmp_path, monkeypatch):
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs /proc")
 def test_an_unwritable_parent_is_refused_before_any_work():
-    with pytest.raises(ConfigError, match="cannot write into /proc"):
-        with staged("/proc/paddlecatch-run"):
-            pytest.fail("no stage under /proc")
+    with (pytest.raises(ConfigError, match="cannot write into /proc"),
+          staged("/proc/paddlecatch-run")):
+        pytest.fail("no stage under /proc")
 
 
 def test_staged_file_is_renamed_on_success_and_removed_on_failure(tmp_path):
@@ -119,6 +118,5 @@ def test_staged_file_is_renamed_on_success_and_removed_on_failure(tmp_path):
         assert tmp.parent == path.parent
         tmp.write_text("<robot/>")
     assert path.read_text() == "<robot/>" and os.listdir(path.parent) == ["robot.urdf"]
-    with pytest.raises(ConfigError, match="is a folder"):
-        with staged_file(tmp_path):
-            pass
+    with pytest.raises(ConfigError, match="is a folder"), staged_file(tmp_path):
+        pass

@@ -94,7 +94,8 @@ commands:
   urdf        write the composed robot URDF (arm + hand + paddle)
 
 The first run compiles the numba kernels (it says so; about a minute), later runs
-load them from the cache. Exit code 0 when a command completed, 2 on bad input."""
+load them from the cache. Exit code 0 when a command completed, 2 on bad input
+(nothing written), 130 or 143 when interrupted by SIGINT or SIGTERM."""
 
 
 def make_parser() -> argparse.ArgumentParser:
