@@ -71,6 +71,41 @@ TOP_KEYS = ("name", "description", "ball", "arm", *OPTIONAL_TABLES)
 START_POSES = ("ready", "paddle-up")
 
 
+NAME_CHARS = "-_.+"
+NAME_MAX = 64
+NAME_VALID = (f"1-{NAME_MAX} letters, digits and {' '.join(NAME_CHARS)}, not starting with a dot; "
+              "it names the output folder runs/<name>")
+
+
+def _name_problem(name: str) -> str | None:
+    odd = [c for c in name if not (c.isalnum() or c in NAME_CHARS)]
+    if not name:
+        return "is empty"
+    if "/" in name or "\\" in name or name in (".", ".."):
+        return "is a path, not a name"
+    if name.startswith("."):
+        return "starts with a dot"
+    if odd:
+        return f"holds {odd[0]!r}"
+    if len(name) > NAME_MAX:
+        return f"is {len(name)} characters long"
+    return None
+
+
+def check_name(name: str) -> None:
+    """Reject a scenario name that is not a plain folder name (``../x``, ``/abs``, ``.hidden``)."""
+    problem = _name_problem(name)
+    if problem:
+        raise ScenarioError("name", f"{name!r} {problem}", NAME_VALID)
+
+
+def default_name(source: str) -> str:
+    """The name of a file without ``name``: its stem, made a valid name."""
+    stem = "".join(c if c.isalnum() or c in NAME_CHARS else "-" for c in Path(source).stem)
+    stem = stem.strip("-.")[:NAME_MAX]
+    return stem if _name_problem(stem) is None else "scenario"
+
+
 def _start_pose(arm) -> tuple[float, ...] | None:
     """The ``[arm]`` table: a named start pose or seven joint angles within Franka's range."""
     from paddlecatch.ball.scenarios import PADDLE_UP_POSE
@@ -183,11 +218,12 @@ def parse_scenario(text: str, source: str = "<scenario>") -> ScenarioSpec:
     if p[2] < radius:
         raise ScenarioError("ball.p_world", f"z = {p[2]} is below the ground",
                             f"z >= the ball radius, {radius} m")
-    name = doc.get("name", Path(source).stem)
+    name = doc.get("name", default_name(source))
     description = doc.get("description", f"from {source}")
     for key, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
             raise ScenarioError(key, f"got {value!r}", "a string")
+    check_name(name)
     q_start = _start_pose(doc["arm"]) if "arm" in doc else None
     return ScenarioSpec(Scenario(name, description, p, v, q_start=q_start), overrides)
 
