@@ -95,7 +95,7 @@ def test_a_scenario_file_applies_its_tables_and_the_keywords_win(tmp_path):
     ({"drag": 1}, "drag"),
     ({"stickiness": 9.0}, "physics.stickiness"),
     ({"paddle_radius": 1.0}, "paddle.radius"),
-    ({"after": "juggle"}, "after"),
+    ({"after": "juggle"}, "controller.after"),
 ])
 def test_bad_input_is_a_config_error_naming_the_field(kwargs, field):
     kwargs = {"scenario": "drop-down", **kwargs}

@@ -64,9 +64,10 @@ def test_out_under_proc(argv, capsys):
 
 
 def test_eval_out_a_regular_file_fails_before_any_throw(tmp_path, capsys, monkeypatch):
-    import paddlecatch.evaluate
+    import importlib
 
-    monkeypatch.setattr(paddlecatch.evaluate, "evaluate",
+    # the module (the package's own ``paddlecatch.evaluate`` is the API's function)
+    monkeypatch.setattr(importlib.import_module("paddlecatch.evaluate"), "evaluate",
                         lambda *a, **k: pytest.fail("the throws ran before --out was checked"))
     path = tmp_path / "report"
     path.write_text("mine")
@@ -74,8 +75,12 @@ def test_eval_out_a_regular_file_fails_before_any_throw(tmp_path, capsys, monkey
     assert path.read_text() == "mine"
 
 
-def test_urdf_out_a_folder(tmp_path, capsys):
-    _exits_2(["urdf", "--out", str(tmp_path)], capsys, str(tmp_path), "is a folder")
+def test_urdf_out_a_regular_file_that_is_no_urdf(tmp_path, capsys):
+    """``urdf --out DIR`` writes a folder (URDF + meshes); a file of yours there is refused."""
+    path = tmp_path / "notes"
+    path.write_text("mine")
+    _exits_2(["urdf", "--out", str(path)], capsys, str(path), "is a file, not a folder")
+    assert path.read_text() == "mine"
 
 
 def test_run_refuses_to_replace_a_users_folder(tmp_path, capsys):
@@ -203,7 +208,9 @@ def test_a_bad_after_in_a_file_names_the_files_key(tmp_path, capsys):
 
 
 def test_eval_jobs_is_clamped_to_the_cores(tmp_path, capsys, monkeypatch):
-    import paddlecatch.evaluate as ev
+    import importlib
+
+    ev = importlib.import_module("paddlecatch.evaluate")  # the module, not the API's function
 
     seen = {}
 
