@@ -149,6 +149,7 @@ class _Search:
         self._references = None
         # the contact-lag prescreen (full matches only): the candidates it has seen
         self._lag_seen = np.full(len(self.cands), follow_through)
+        self.eager_lag = False  # prune each row for lag before its screen (a fast throw's few)
 
     def prune_lagging(self, rows: np.ndarray | None = None) -> None:
         """Set aside the candidates of ``rows`` (default all) whose stage 2 turns the
@@ -200,6 +201,9 @@ class _Search:
         """Screened stage-1 condition numbers of ``rows`` (inf where the screen rejects;
         0 where a partial match passes it)."""
         rows = rows[np.isnan(self.kappa[rows])]
+        if self.eager_lag and len(rows):  # a fast throw: the lag prune first, for these rows
+            self.prune_lagging(rows)
+            rows = rows[np.isnan(self.kappa[rows])]
         if not len(rows):
             return
         # a partial match screens the start of its follow-through too (its limits bind as often)
@@ -377,8 +381,7 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
                                  v0_tip=v0_tip, a0_tip=a0_tip)
         problem = _Problem(system, q0, t_now, cands, family, dq0, ddq0, path)
         search = _Search(problem)
-        if n <= EAGER_LAG_CANDIDATES:
-            search.prune_lagging()
+        search.eager_lag = n <= EAGER_LAG_CANDIDATES
         search.coarse_to_fine(strides, keep, np.zeros(n))
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
         plan, tried = search.lazy_stage2()
