@@ -523,9 +523,11 @@ def exhaustive_partial_match(system: CatchSystem, ball: BallState, t_now: float 
     return None
 
 
+@by_identity
 def ideal_counterpart(system: CatchSystem) -> CatchSystem:
     """The same system with the ``ideal`` profile and its defaults (plain least-norm
-    solver, timed approach): what the arm could do without Franka's limits."""
+    solver, timed approach): what the arm could do without Franka's limits (built
+    once per system, so its screens and caches are too)."""
     ctrl = system.controller
     gains = dataclasses.replace(ctrl.gains, joint_scale=SolverGains().joint_scale)
     planner = dataclasses.replace(system.planner,
