@@ -40,17 +40,13 @@ def test_plan_found_where_the_search_was_coarse_is_polished(system):
     """Underhand tosses whose candidates of the lowest screened condition number all
     fail after the intercept (the paddle would fold into the arm): the plan then lies
     where only every 12th candidate was screened, and without refining around it the
-    exhaustive search's choice a few ms away was missed (all seven disagreed). With the
-    polish at most one may still disagree (seed 60: its better candidate sits in a 1 ms
-    window of a stretch whose every 3rd candidate fails after the intercept)."""
-    agree = []
+    exhaustive search's choice a few ms away was missed (these seven disagreed)."""
     for seed in (22, 25, 26, 32, 51, 60, 91):
         sc = get_scenario("random", seed, "toss")
         sy, ball = with_start_pose(system, sc), sc.initial_state()
         fast = plan_realtime(sy, ball)
         assert fast.plan is not None
-        agree.append(agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast))
-    assert sum(agree) >= 6, agree
+        assert agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast), seed
 
 
 def test_best_partial_match_agrees_with_the_exhaustive_partial_search(panda_system):
@@ -108,8 +104,8 @@ def _candidates(sy, sc):
 
 
 def test_screen_gives_the_1ms_rollouts_peaks_and_condition_numbers(panda_system):
-    """Where the limits decide (peaks within 0.5-1.5x the margin), the 10 ms screen's
-    peak joint speed and acceleration are within 6.5 % of the 1 ms rollout's, and it
+    """Where the limits decide (peaks within 0.5-1.5x the margin), the 5 ms screen's
+    peak joint speed and acceleration are within 5 % of the 1 ms rollout's, and it
     puts nothing the margin allows past its slack (so it rejects no candidate the
     limits allow); its condition numbers are within 2 %. Limits are not enforced
     here, so that no rollout stops early."""
@@ -137,7 +133,7 @@ def test_screen_gives_the_1ms_rollouts_peaks_and_condition_numbers(panda_system)
         assert np.all(np.max(r_coarse[fits], axis=1) <= SCREEN_LIMIT_SLACK * margin), name
         decides = (r_fine >= 0.5 * margin) & (r_fine <= 1.5 * margin)
         near += int(decides.sum())
-        assert np.all(np.abs(r_coarse[decides] / r_fine[decides] - 1.0) <= 0.065), name
+        assert np.all(np.abs(r_coarse[decides] / r_fine[decides] - 1.0) <= 0.05), name
         k_fine = condition_numbers(fine.J_task_contact, sy.length_scale)
         k_coarse = condition_numbers(coarse.J_task_contact, sy.length_scale)
         assert np.all(np.abs(k_coarse / k_fine - 1.0) <= 0.02), name

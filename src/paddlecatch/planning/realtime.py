@@ -8,7 +8,7 @@ fewer ticks:
    match level from one :class:`paddlecatch.planning.candidates.ReferenceFamily`;
 2. ``panda`` profile: the analytic :class:`paddlecatch.planning.screen.Prescreen`
    drops what no motion within Franka's limits can reach;
-3. **coarse to fine** on the *screen* - stage 1 unrolled at 10 ms
+3. **coarse to fine** on the *screen* - stage 1 unrolled at 5 ms
    (:func:`paddlecatch.planning.screen.screen_system`), which gives the
    condition number and the peak joint motion closely - for every 6th candidate
    (12th, 3rd for many), then for every candidate near the 3 best;

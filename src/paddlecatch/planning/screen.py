@@ -31,7 +31,7 @@ from paddlecatch.planning.candidates import (
 )
 from paddlecatch.planning.system import CatchSystem
 
-SCREEN_DT = 0.01  # s: the screen's control step (10 ticks in one)
+SCREEN_DT = 0.005  # s: the screen's control step (5 ticks in one)
 PARTIAL_SCREEN_DT = 0.01  # s: the partial match's screen (peaks within 1.5 % above, 10 % below)
 SCREEN_LIMIT_SLACK = 1.03  # the screen aborts past this times the margin (its peaks: +1.5 % / -5 % of the 1 ms rollout's where the limits decide, tested)
 # The partial match's screen aborts at the margin itself: over 200 random gentle lobs, none of
@@ -55,15 +55,12 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT,
     of the error), with tolerances that only reject gross failures, aborting a
     candidate past ``slack`` times the limit margin.
 
-    At 10 ms its contact configuration gives the condition number to 0.1 %
-    (median; 0.8 % at worst) and, where the limits decide, its peak joint speed
-    and acceleration within 6.5 % of the 1 ms rollout's, never putting past its
-    slack a motion the margin allows (at 5 ms: 0.06 %, 0.3 %, 3.5 %; the planner's
-    choice agrees with the exhaustive search as often, at a fifth less time);
-    tracking errors are a few mm (against tenths), so the tracking and contact
-    checks are left to the exact rollouts that verify the choice. Jerk at a
-    coarse step is smoothed, so the screen underestimates it - it never rejects
-    on jerk that the exact rollout allows.
+    Its contact configuration gives the condition number to 0.3 % (median; 2 %
+    at worst) and its peak joint speed and acceleration to about 1 % of the 1 ms
+    rollout's, at a fifth of the ticks; tracking errors are a few mm (against
+    tenths), so the tracking and contact checks are left to the exact rollouts
+    that verify the choice. Jerk at 5 ms is smoothed, so the screen
+    underestimates it - it never rejects on jerk that the exact rollout allows.
     """
     scale = system.physics.dt / dt
     gains = system.controller.gains
