@@ -16,7 +16,9 @@ When nothing survives the result is ``unreachable`` with the reason.
 
 from __future__ import annotations
 
+import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,18 +86,36 @@ class PlanResult:
         plan: the chosen intercept, or None when unreachable.
         reason: why nothing was chosen ("" when a plan exists).
         counts: how many candidates each check kept or rejected.
-        planning_ms: wall time of the planner [ms].
+        planning_ms: wall time of the planner's decision [ms].
         path: (N, 9) predicted ball path [p, v, a] from ``t_now``.
         infeasible: no plan because of the robot's limits: the ideal arm could
             catch this ball (the reason names the binding limit).
+        explain: when set, ``reason`` and ``infeasible`` are worked out by it when
+            first read (``panda``: which limit binds takes a search of the ideal
+            arm - words for the report, not part of the real-time decision, so
+            not in ``planning_ms``); the constructor's values are then provisional.
     """
 
     plan: InterceptPlan | None
-    reason: str
+    _reason: str
     counts: dict[str, int]
     planning_ms: float
     path: np.ndarray = field(repr=False)
-    infeasible: bool = False
+    _infeasible: bool = False
+    explain: Callable[[], tuple[str, bool]] | None = field(default=None, repr=False,
+                                                          compare=False)
+
+    @functools.cached_property
+    def _explained(self) -> tuple[str, bool]:
+        return (self._reason, self._infeasible) if self.explain is None else self.explain()
+
+    @property
+    def reason(self) -> str:
+        return self._explained[0]
+
+    @property
+    def infeasible(self) -> bool:
+        return self._explained[1]
 
     @property
     def reachable(self) -> bool:

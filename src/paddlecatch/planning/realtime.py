@@ -34,7 +34,10 @@ fewer ticks:
    bounce; the catcher replans from the ball's new state
    (:mod:`paddlecatch.control.catcher`);
 7. ``panda`` profile, when not even a partial match fits: ``infeasible``, in
-   words that name the binding limit (:func:`binding_limit`).
+   words that name the binding limit (:func:`binding_limit`), or ``unreachable``
+   when the ideal arm cannot catch it either - worked out when the result's
+   ``reason`` is first read (a search of the ideal arm: words for the report,
+   not part of the decision, and not in ``planning_ms``).
 
 The whole plan runs with one BLAS thread (:mod:`paddlecatch.blas_threads`): the
 rollouts have the cores - those no other task is running on at the plan's start
@@ -350,13 +353,15 @@ def plan_realtime(
     tic = time.perf_counter()
     # BLAS threads would take the cores from the rollouts; the rollouts take the free ones
     with one_blas_thread(), rollout_threads(int(system.planner.rollout_threads)):
-        plan, reason, counts, path, infeasible = _plan(system, ball, t_now, q_now, strides, keep,
-                                                       dq_now, ddq_now, face)
-    return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path, infeasible)
+        plan, reason, counts, path, explain = _plan(system, ball, t_now, q_now, strides, keep,
+                                                    dq_now, ddq_now, face)
+    return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path,
+                      explain=explain)
 
 
 def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
-    """:func:`plan_realtime`'s work: (plan, reason, counts, path, infeasible)."""
+    """:func:`plan_realtime`'s work: (plan, reason, counts, path, explain) - ``explain``
+    words an infeasible plan when its reason is first read (or None)."""
     q0 = system.q_start if q_now is None else np.asarray(q_now, float)
     moving = dq_now is not None
     path = predict_flight_fast(ball, system.planner.horizon, system.physics)
@@ -397,15 +402,19 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
         counts["whole_rollouts"] = tried
         if plan is None and system.profile.enforce_limits:
             plan = _partial_match(problem, strides, keep, counts)
-    reason, infeasible = _why(plan, counts, problem.failures if n else {}), False
+    reason = _why(plan, counts, problem.failures if n else {})
+    explain = None
     if plan is None and n and system.profile.enforce_limits and not moving:
-        binding = binding_limit(system, ball, t_now, q0, search)
-        if binding:
-            binding += (f"; within the limits no intercept leaves less than "
-                        f"{system.planner.max_partial_mismatch} m/s of relative speed at contact "
-                        f"(what a bounce can leave for a second catch)")
-            reason, infeasible = binding, True
-    return plan, reason, counts, path, infeasible
+
+        def explain() -> tuple[str, bool]:
+            """``infeasible`` in words naming the binding limit, or ``unreachable``."""
+            binding = binding_limit(system, ball, t_now, q0, search)
+            if not binding:
+                return reason, False
+            return (binding + f"; within the limits no intercept leaves less than "
+                    f"{system.planner.max_partial_mismatch} m/s of relative speed at contact "
+                    f"(what a bounce can leave for a second catch)"), True
+    return plan, reason, counts, path, explain
 
 
 PREDICT_EVERY = 4  # candidates sampled for the partial match's first guess of its level
