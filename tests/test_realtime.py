@@ -211,3 +211,24 @@ def test_contact_lag_estimate_matches_the_rollouts_and_prunes_no_catch(system):
         assert np.all((ratio > 0.9) & (ratio < 1.1)), sc
         pruned = estimate > LAG_SCREEN_SLACK * sy.planner.max_compliance_slip
         assert not np.any(pruned & passes(sy, result)), sc
+
+
+def test_infeasible_words_come_after_the_decision_and_name_the_limit(panda_system):
+    """Underhand tosses the panda cannot catch: the decision (no plan) leaves the
+    words to be worked out when the reason is first read - once - and they name the
+    binding limit (infeasible), as the eager words did."""
+    found = 0
+    for seed in range(10):
+        sc = get_scenario("random", seed, "toss")
+        sy, ball = with_start_pose(panda_system, sc), sc.initial_state()
+        fast = plan_realtime(sy, ball)
+        if fast.plan is not None:
+            continue
+        assert fast.explain is not None
+        words = fast.reason
+        assert fast.reason is words  # worked out once
+        if fast.infeasible:
+            found += 1
+            assert words.startswith("infeasible within Franka's limits")
+            assert "velocity limit" in words and "m/s" in words
+    assert found >= 1
