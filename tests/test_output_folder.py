@@ -21,13 +21,17 @@ def _no_stage_left(folder):
 
 
 def test_the_writers_names_are_known_as_paddlecatch_files():
+    from paddlecatch.eval_table import THROWS_NAME
     from paddlecatch.evaluate import REPORT_NAME
     from paddlecatch.recording import CSV_NAME, NPZ_NAME, SUMMARY_NAME
+    from paddlecatch.sweep import SWEEP_CSV, SWEEP_HTML
+    from paddlecatch.viz.eval_report import REPORT_HTML
     from paddlecatch.viz.replay import REPLAY_NAME
     from paddlecatch.viz.video import VIDEO_NAME
 
     names = {REPORT_NAME, CSV_NAME, NPZ_NAME, SUMMARY_NAME, REPLAY_NAME, VIDEO_NAME,
-             "ball.png", "velocity.png", "joints.png"}
+             "ball.png", "velocity.png", "joints.png", THROWS_NAME, REPORT_HTML, SWEEP_CSV,
+             SWEEP_HTML}
     assert names == set(OWN_FILES)
 
 

@@ -124,7 +124,7 @@ def _interrupt_eval(tmp_path, send, expected_code, after_throws: bool):
     assert not _stages(tmp_path)
     assert out.exists() == after_throws, err[-2000:]
     if after_throws:  # a partial report: the throws done, marked so
-        assert sorted(os.listdir(out)) == ["report.json"]
+        assert sorted(os.listdir(out)) == ["report.html", "report.json", "throws.csv"]
         report = json.loads((out / "report.json").read_text())
         assert report["partial"] is True and report["n_requested"] == 400
         assert 1 <= report["n"] < 400 and len(report["per_throw"]) == report["n"]

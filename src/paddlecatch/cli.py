@@ -1,4 +1,4 @@
-"""Command line: ``paddlecatch run | scenarios | eval | crosscheck | view | video | urdf``.
+"""Command line: ``paddlecatch run | scenarios | eval | sweep | crosscheck | view | video | urdf``.
 
 Thin: parse, configure, run, record, report. Bad input exits 2 with a message naming
 the field (nothing written); SIGINT and SIGTERM exit 130 and 143 with no temporary
@@ -87,7 +87,8 @@ DESCRIPTION = """A simulated Franka Panda with a paddle catches a thrown ball.
 commands:
   run         plan and simulate one catch; write its data, plots and replay.html
   scenarios   list the named scenarios and the random throw distributions
-  eval        run many random throws in parallel; write report.json
+  eval        run many random throws in parallel; write report.json, throws.csv, report.html
+  sweep       an evaluation at every point of a parameter grid; write sweep.csv, sweep.html
   crosscheck  replay a run folder in MuJoCo and compare the outcomes
   view        live 3D viewer of a run folder on localhost, with a time slider
   video       render a run folder's episode.mp4 offscreen
@@ -96,6 +97,18 @@ commands:
 The first run compiles the numba kernels (it says so; about a minute), later runs
 load them from the cache. Exit code 0 when a command completed, 2 on bad input
 (nothing written), 130 or 143 when interrupted by SIGINT or SIGTERM."""
+
+
+def _backend_args(parser) -> None:
+    parser.add_argument("--jobs", type=_positive_int, default=None,
+                        help="workers (default and at most: the cores; with --address: the "
+                             "cluster's CPUs)")
+    parser.add_argument("--backend", choices=("processes", "ray"), default=None,
+                        help="where the throws run: processes (default) on this machine, or "
+                             "ray (pip install 'paddlecatch[ray]')")
+    parser.add_argument("--address", default=None,
+                        help="a Ray cluster to join (with --backend ray; default: start a "
+                             "local Ray instance)")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -128,17 +141,28 @@ def make_parser() -> argparse.ArgumentParser:
     sub.add_parser("scenarios", help="list the scenarios and their initial states")
 
     ev = sub.add_parser("eval", help="run many random throws in parallel and report")
-    ev.add_argument("--n", type=_positive_int, default=200, help="number of throws (default 200)")
-    ev.add_argument("--seed", type=_seed, default=0, help="first seed (default 0)")
-    ev.add_argument("--throws", choices=tuple(THROW_DISTRIBUTIONS), default="human",
+    ev.add_argument("--config", type=Path, help="evaluation config file (TOML, see README); "
+                                                "the flags given win over it")
+    ev.add_argument("--n", type=_positive_int, default=None, help="number of throws (default 200)")
+    ev.add_argument("--seed", type=_seed, default=None, help="first seed (default 0)")
+    ev.add_argument("--throws", choices=tuple(THROW_DISTRIBUTIONS), default=None,
                     help=f"throw distribution: {_THROWS_HELP}")
-    ev.add_argument("--jobs", type=_positive_int, default=None,
-                    help="worker processes (default and at most: the cores)")
-    ev.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
+    ev.add_argument("--robot", default=None, help=f"robot profile: {', '.join(robots)}")
     ev.add_argument("--slowdown", type=_finite_float, help="slowdown time T_s [s]")
-    ev.add_argument("--out", type=Path, default=Path("runs/eval"), help="output folder")
-    ev.add_argument("--crosscheck", action="store_true",
+    ev.add_argument("--out", type=Path, default=Path("runs/eval"),
+                    help="output folder (default runs/eval)")
+    ev.add_argument("--crosscheck", action="store_true", default=None,
                     help="also replay every episode in MuJoCo and report the agreement")
+    _backend_args(ev)
+
+    sw = sub.add_parser("sweep", help="an evaluation at every point of a parameter grid")
+    sw.add_argument("--config", type=Path, required=True,
+                    help="sweep file (TOML): an evaluation config with a [sweep] table of axes")
+    sw.add_argument("--n", type=_positive_int, default=None, help="throws per point")
+    sw.add_argument("--seed", type=_seed, default=None, help="first seed of every point")
+    sw.add_argument("--out", type=Path, default=Path("runs/sweep"),
+                    help="output folder (default runs/sweep)")
+    _backend_args(sw)
 
     cc = sub.add_parser("crosscheck", help="replay a run in MuJoCo and compare the outcomes")
     cc.add_argument("dir", type=Path, help="a run folder (episode.npz + summary.json)")
@@ -177,7 +201,7 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    command = {"run": cmd_run, "scenarios": cmd_scenarios, "eval": cmd_eval,
+    command = {"run": cmd_run, "scenarios": cmd_scenarios, "eval": cmd_eval, "sweep": cmd_sweep,
                "view": cmd_view, "video": cmd_video, "urdf": cmd_urdf,
                "crosscheck": cmd_crosscheck, "export": cmd_export}[args.command]
     try:
@@ -321,41 +345,81 @@ def cmd_scenarios(args) -> int:
     return EXIT_OK
 
 
-def cmd_eval(args) -> int:
-    from paddlecatch import compile_notice
-    from paddlecatch.configure import build_system
-    from paddlecatch.evaluate import (
-        REPORT_NAME,
-        available_cores,
-        evaluate,
-        format_report,
-        write_report,
-    )
-    from paddlecatch.output_folder import staged
+def _flags(args) -> dict:
+    """The evaluation flags given on the command line (None: not given)."""
+    names = {"n": "n", "seed": "seed", "robot": "robot", "throws": "throws", "jobs": "jobs",
+             "slowdown_s": "slowdown", "backend": "backend", "address": "address",
+             "crosscheck": "crosscheck"}
+    return {field: getattr(args, name, None) for field, name in names.items()}
 
-    build_system(args.robot, args.slowdown)  # validate before starting workers
-    if args.crosscheck:
+
+def _check_backend(config) -> None:
+    """Fail now on a missing Ray (exit 2 naming the extra) and warn of too many jobs."""
+    from paddlecatch.eval_backends import available_cores, import_ray
+
+    if config.backend == "ray":
+        import_ray()
+    if config.crosscheck:
         from paddlecatch.mujoco_world import import_mujoco
 
         import_mujoco()  # fail now, not in every worker
     cores = available_cores()
-    if args.jobs is not None and args.jobs > cores:
-        print(f"warning: --jobs {args.jobs} is more than the {cores} cores; using {cores}",
+    if config.jobs is not None and config.jobs > cores and not config.address:
+        print(f"warning: --jobs {config.jobs} is more than the {cores} cores; using {cores}",
               file=sys.stderr)
+
+
+def cmd_eval(args) -> int:
+    from paddlecatch import compile_notice
+    from paddlecatch.eval_config import EvalConfig, load_eval_config
+    from paddlecatch.eval_outputs import write_eval_outputs
+    from paddlecatch.eval_worker import thaw_overrides
+    from paddlecatch.evaluate import REPORT_NAME, evaluate, format_report
+    from paddlecatch.output_folder import staged
+
+    base = load_eval_config(args.config) if args.config is not None else EvalConfig()
+    c = base.with_flags(**_flags(args)).check()  # validate before starting workers
+    _check_backend(c)
     with staged(args.out) as stage:  # a bad --out: exit 2 before any work
         compile_notice.announce()
-        report = evaluate(args.n, args.seed, args.jobs, args.robot, args.slowdown,
-                          progress=True, throws=args.throws, crosscheck=args.crosscheck,
-                          partial_on_interrupt=True)
-        write_report(report, stage.path)
+        report = evaluate(c.n, c.seed, c.jobs, c.robot, c.slowdown_s, progress=True,
+                          throws=c.throws, crosscheck=c.crosscheck, partial_on_interrupt=True,
+                          throw_ranges=c.throw_ranges, overrides=thaw_overrides(c.overrides),
+                          backend=c.backend, address=c.address,
+                          config={"path": c.source, "text": c.text})
+        write_eval_outputs(report, stage.path)
         stage.commit(interrupted_too=report.get("partial", False))
     path = args.out / REPORT_NAME
     print(format_report(report))
-    print(f"report: {path}")
+    print(f"report: {path} (per throw: throws.csv; plots: report.html)")
     if report.get("partial"):
         print(f"interrupted: a partial report of the first {report['n']} of "
               f"{report['n_requested']} throws in {path}", file=sys.stderr)
         return exit_code(KeyboardInterrupt(), received())
+    return EXIT_OK
+
+
+def cmd_sweep(args) -> int:
+    from paddlecatch import compile_notice
+    from paddlecatch.eval_outputs import write_sweep_outputs
+    from paddlecatch.output_folder import staged
+    from paddlecatch.sweep import SWEEP_CSV, load_sweep, run_sweep, with_flags
+
+    sweep = with_flags(load_sweep(args.config), **_flags(args))
+    for point in sweep.points:
+        point.config.check()
+    _check_backend(sweep.base)
+    with staged(args.out) as stage:
+        compile_notice.announce()
+        rows = run_sweep(sweep, stage.path, progress=True)
+        write_sweep_outputs(sweep, rows, stage.path)
+        stage.commit()
+    axes = [name for name, _ in sweep.axes]
+    print("  ".join(["point", *axes, "caught"]))
+    for row in rows:
+        print("  ".join([f"{row['point']:>5}", *(f"{row[a]!s:>{len(a)}}" for a in axes),
+                         f"{100 * row['share_caught']:5.1f} %"]))
+    print(f"sweep: {args.out / SWEEP_CSV} (plots: sweep.html; each point in points/NNN/)")
     return EXIT_OK
 
 

@@ -1,4 +1,4 @@
-"""Evaluation over many random throws, in parallel processes.
+"""Evaluation over many random throws, in worker processes or on Ray (eval_backends.py).
 
 ``evaluate(n, seed)`` runs the ``random`` throws of seeds seed .. seed + n - 1
 and reports counts per outcome, the share caught, the median and 95th
@@ -11,68 +11,24 @@ gains a ``crosscheck`` block (:func:`crosscheck_block`).
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import sys
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
-_SYSTEM = None
-_THROWS = "human"
-_CROSSCHECK = False
-
-
-def _init(robot: str, slowdown: float | None, throws: str = "human",
-          crosscheck: bool = False) -> None:
-    """Worker setup: one compiled-kernel thread per process (the processes already
-    fill the cores), and a warm-up plan so no throw's planning time includes
-    loading the compiled kernels."""
-    global _SYSTEM, _THROWS, _CROSSCHECK
-    import signal
-
-    import numba
-
-    from paddlecatch.ball.scenarios import get_scenario
-    from paddlecatch.configure import build_system
-    from paddlecatch.planning.realtime import plan_realtime
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends the workers (shutdown.py)
-    numba.set_num_threads(1)
-    _THROWS = throws
-    _SYSTEM = build_system(robot, slowdown)
-    plan_realtime(_SYSTEM, get_scenario("side").initial_state())
-    _CROSSCHECK = crosscheck
-    if crosscheck:  # build (and cache) the MuJoCo model before the first throw
-        from paddlecatch.mujoco_world import world_for
-
-        world_for(_SYSTEM.robot.paddle, _SYSTEM.physics)
-
-
-def run_seed(seed: int) -> dict:
-    """One throw: its outcome and figures (in a worker process)."""
-    from paddlecatch.ball.scenarios import get_scenario
-    from paddlecatch.episode import run_episode
-    from paddlecatch.outcome import summarize
-
-    episode = run_episode(_SYSTEM, get_scenario("random", seed, _THROWS))
-    s = summarize(episode)
-    m = s["contact_velocity_mismatch"]
-    out = {
-        "seed": seed, "outcome": s["outcome"], "reason": s["reason"],
-        "mismatch": m["total"] if m else None, "offset": s["contact_offset"],
-        "planning_ms": s["planning_ms"], "bounces": s["bounces"], "contacts": s["contacts"],
-        "limits": max(u["ratio"] for u in s["limits"].values()),
-    }
-    if _CROSSCHECK:
-        from paddlecatch.crosscheck import crosscheck_episode
-
-        out["crosscheck"] = crosscheck_episode(episode).as_dict()
-    return out
-
+from paddlecatch.eval_backends import (  # noqa: F401 - available_cores, worker_count: API
+    WORKERS_STOP_S,
+    available_cores,
+    open_backend,
+    stop_workers,
+    worker_count,
+)
+from paddlecatch.eval_worker import PER_THROW, WorkerSetup, freeze_overrides, thaw_overrides
+from paddlecatch.throw_family import Ranges
 
 def _worst(values) -> float | None:
     vals = [v for v in values if v is not None]
@@ -110,10 +66,6 @@ def crosscheck_block(results: list[dict]) -> dict:
     }
 
 
-PER_THROW = ("seed", "outcome", "reason", "contacts", "bounces", "mismatch", "offset",
-             "planning_ms", "limits")  # report.json per_throw: each throw's figures (SI)
-
-
 def _stats(values: list[float]) -> dict | None:
     vals = np.array([v for v in values if v is not None], dtype=float)
     if not len(vals):
@@ -148,71 +100,49 @@ class _Progress:
             self.open = False
 
 
-def available_cores() -> int:
-    """The cores this process may run on."""
-    if hasattr(os, "process_cpu_count"):  # Python >= 3.13
-        return os.process_cpu_count() or 1
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0)) or 1
-    return os.cpu_count() or 1
-
-
-def worker_count(jobs: int | None, n: int) -> int:
-    """Worker processes for ``n`` throws: ``jobs`` (default the cores), at most the cores
-    and at most ``n``."""
-    cores = available_cores()
-    return max(1, min(jobs or cores, cores, n))
-
-
-WORKERS_STOP_S = 5.0  # s: an interrupted evaluation ends its workers within this
-
-
-def stop_workers(pool: ProcessPoolExecutor, timeout_s: float = WORKERS_STOP_S) -> None:
-    """End ``pool``'s worker processes now (SIGTERM, then SIGKILL), dropping their work."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
-        if proc.is_alive():
-            proc.terminate()
-    deadline = time.monotonic() + 0.6 * timeout_s
-    for proc in processes:
-        proc.join(max(0.0, deadline - time.monotonic()))
-    for proc in processes:
-        if proc.is_alive():
-            proc.kill()
-            proc.join(0.2 * timeout_s)
-
-
 def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = "ideal",
              slowdown: float | None = None, progress: bool = False, throws: str = "human",
-             crosscheck: bool = False, partial_on_interrupt: bool = False) -> dict:
+             crosscheck: bool = False, partial_on_interrupt: bool = False, *,
+             throw_ranges: Ranges = (), overrides: dict[str, dict] | None = None,
+             backend: str = "processes", address: str | None = None,
+             config: dict | None = None) -> dict:
     """Run ``n`` random throws of distribution ``throws`` and return the report dict
     (with a ``crosscheck`` block when ``crosscheck``: MuJoCo replays every episode).
 
-    ``jobs`` worker processes (default and at most :func:`available_cores`, at most
-    ``n``). On a KeyboardInterrupt (SIGINT, or SIGTERM under
+    ``jobs`` workers (default and at most :func:`available_cores`, at most ``n``) on
+    ``backend`` (:mod:`paddlecatch.eval_backends`: ``processes`` or ``ray``, ``address``
+    a Ray cluster's). ``throw_ranges`` replace the family's ranges (checked by
+    :func:`paddlecatch.throw_family.check_ranges`), ``overrides`` the physics,
+    controller and paddle fields; ``config`` (the config file's path and text) goes
+    into the report's ``parameters``. On a KeyboardInterrupt (SIGINT, or SIGTERM under
     :func:`paddlecatch.shutdown.signals_as_interrupts`) the workers are ended at once;
     with ``partial_on_interrupt`` and at least one throw done, the report of the throws
     done (seeds ``seed`` .. ``seed + k - 1``, in order) is returned with
     ``partial: true`` and ``n_requested``, otherwise the interrupt propagates.
     """
-    from paddlecatch.compile_notice import mark_compiled
-    from paddlecatch.shutdown import acknowledge, cleanup_on_exit, received, sigint_ignored
-
     jobs = worker_count(jobs, n)
+    setup = WorkerSetup(robot, slowdown, throws, tuple(throw_ranges),
+                        freeze_overrides(overrides), crosscheck)
+    runner = open_backend(backend, jobs, address)
+    try:
+        return run_evaluation(runner, setup, n, seed, progress, partial_on_interrupt, config)
+    finally:
+        runner.close()
+
+
+def run_evaluation(runner, setup: WorkerSetup, n: int, seed: int, progress: bool = False,
+                   partial_on_interrupt: bool = False, config: dict | None = None) -> dict:
+    """:func:`evaluate` on an open backend ``runner`` (a sweep shares one over its points)."""
+    from paddlecatch.compile_notice import mark_compiled
+    from paddlecatch.shutdown import acknowledge, cleanup_on_exit, received
+
     seeds = list(range(seed, seed + n))
     start = time.perf_counter()
-    results = []
+    results: list[dict] = []
     bar = _Progress(n, start) if progress else None
-    # spawn, not fork: the compiled planner runs its own threads, which a fork would not carry
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_init,
-                               initargs=(robot, slowdown, throws, crosscheck), mp_context=context)
     try:
-        with cleanup_on_exit(lambda: stop_workers(pool, 1.0)):
-            with sigint_ignored():  # the workers inherit it: a Ctrl-C reaches the parent only
-                it = pool.map(run_seed, seeds, chunksize=1)
-            for i, res in enumerate(it, start=1):
+        with cleanup_on_exit(lambda: runner.abort(1.0)):
+            for i, res in enumerate(runner.map(setup, seeds), start=1):
                 results.append(res)
                 if i == 1:
                     mark_compiled()
@@ -221,30 +151,68 @@ def evaluate(n: int = 200, seed: int = 0, jobs: int | None = None, robot: str = 
     except BaseException as exc:
         if received() is not None:
             acknowledge()  # in hand: stopping the workers may take a few seconds
-        stop_workers(pool)
+        runner.abort()
         if bar:
             bar.end_line()
         interrupted = isinstance(exc, KeyboardInterrupt) or received() is not None
         if not (interrupted and partial_on_interrupt and results):
             raise
-    else:
-        pool.shutdown()
-    report = _report(results, robot, throws, seed, slowdown, time.perf_counter() - start)
+    report = _report(results, setup, seed, time.perf_counter() - start)
+    report["parameters"] = parameters(setup, n, seed, runner, config)
     if len(results) < n:
         report["partial"] = True
         report["n_requested"] = n
-    if crosscheck:
+    if setup.crosscheck:
         report["crosscheck"] = crosscheck_block(results)
     return report
 
 
-def _report(results: list[dict], robot: str, throws: str, seed: int, slowdown: float | None,
-            wall_s: float) -> dict:
+FORMAT_VERSION = 2  # 2: schema, units, version, date_utc, parameters; per_throw's states
+SCHEMA = "paddlecatch-eval-report"
+UNITS = {  # report.json's figures: the unit of each (README, Evaluation)
+    "slowdown": "s", "wall_s": "s", "max_limit_ratio": "1 (to Franka's table)",
+    "contact_mismatch": "m/s", "contact_offset": "m", "planning_ms": "ms",
+    "per_throw": {"mismatch": "m/s", "offset": "m", "planning_ms": "ms",
+                  "limits": "1 (worst ratio to Franka's table)", "p0": "m", "v0": "m/s",
+                  "arrival_p": "m", "arrival_speed": "m/s", "intercept_t": "s"},
+}
+
+
+def parameters(setup: WorkerSetup, n: int, seed: int, runner, config: dict | None) -> dict:
+    """What produced a report: every input, with the throw family's full ranges."""
+    from paddlecatch.throw_family import range_fields
+
+    ranges = {**range_fields(setup.throws), **dict(setup.throw_ranges)}
+    return {
+        "robot": setup.robot, "throws": setup.throws, "n": n, "first_seed": seed,
+        "slowdown_s": setup.slowdown_s,
+        "throw_ranges": {k: list(v) for k, v in sorted(ranges.items())},
+        "throw_ranges_changed": sorted(k for k, _ in setup.throw_ranges),
+        "overrides": thaw_overrides(setup.overrides), "crosscheck": setup.crosscheck,
+        "backend": runner.name, "jobs": runner.jobs,
+        "config_file": (config or {}).get("path"), "config": (config or {}).get("text"),
+    }
+
+
+def _per_throw(result: dict) -> dict:
+    out = {k: result[k] for k in PER_THROW if k in result}
+    if "crosscheck" in result:
+        out["mujoco_outcome"] = result["crosscheck"]["outcome"]
+        out["mujoco_agrees"] = result["crosscheck"]["agrees"]
+    return out
+
+
+def _report(results: list[dict], setup: WorkerSetup, seed: int, wall_s: float) -> dict:
+    from paddlecatch.compile_notice import package_version
+
     n = len(results)
     counts = Counter(r["outcome"] for r in results)
     return {
-        "format_version": 1,
-        "robot": robot, "throws": throws, "n": n, "first_seed": seed, "slowdown": slowdown,
+        "format_version": FORMAT_VERSION, "schema": SCHEMA, "version": package_version(),
+        "date_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "units": UNITS,
+        "robot": setup.robot, "throws": setup.throws, "n": n, "first_seed": seed,
+        "slowdown": setup.slowdown_s,
         "counts": dict(sorted(counts.items())),
         "share_caught": counts.get("caught", 0) / n,
         "caught_by_contacts": dict(sorted(Counter(
@@ -255,7 +223,7 @@ def _report(results: list[dict], robot: str, throws: str, seed: int, slowdown: f
         "planning_ms": _stats([r["planning_ms"] for r in results]),
         "failures": [{"seed": r["seed"], "outcome": r["outcome"], "reason": r["reason"]}
                      for r in results if r["outcome"] != "caught"],
-        "per_throw": [{k: r[k] for k in PER_THROW if k in r} for r in results],
+        "per_throw": [_per_throw(r) for r in results],
         "wall_s": wall_s,
     }
 

@@ -25,9 +25,11 @@ from paddlecatch.shutdown import Interrupted, cleanup_on_exit, received, signals
 
 #: what paddlecatch writes into a run or report folder (a test checks the writers' names)
 RUN_DATA = ("episode.npz", "summary.json")
-REPORT_DATA = ("report.json",)
+REPORT_DATA = ("report.json", "sweep.csv")  # an evaluation's, a sweep's
 OWN_FILES = frozenset({*RUN_DATA, *REPORT_DATA, "episode.csv", "ball.png", "velocity.png",
-                       "joints.png", "replay.html", "episode.mp4"})
+                       "joints.png", "replay.html", "episode.mp4", "throws.csv", "report.html",
+                       "sweep.html"})
+OWN_FOLDERS = frozenset({"points"})  # a sweep's evaluations, one folder per grid point
 #: left behind by other programs, harmless to delete with the folder
 FOREIGN_NOISE = frozenset({".DS_Store", "Thumbs.db", "desktop.ini"})
 STAGE_PREFIX = ".paddlecatch-"
@@ -69,7 +71,8 @@ def check_replaceable(target: Path, option: str = "--out") -> None:
     names = [n for n in names if n not in FOREIGN_NOISE]
     if not names:
         return
-    foreign = sorted(n for n in names if n not in OWN_FILES and not _own_leftover(n))
+    foreign = sorted(n for n in names if n not in OWN_FILES and not _own_leftover(n)
+                     and not (n in OWN_FOLDERS and (real / n).is_dir()))
     if foreign:
         shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3
                                           else "")
@@ -77,7 +80,7 @@ def check_replaceable(target: Path, option: str = "--out") -> None:
                           "it would replace the whole folder", VALID)
     if not any(n in names for n in (*RUN_DATA, *REPORT_DATA)):
         raise ConfigError(option, f"{target} holds no run (summary.json, episode.npz) and no "
-                          "report (report.json)", VALID)
+                          "report (report.json, sweep.csv)", VALID)
 
 
 def make_missing_folders(folder: Path) -> list[Path]:
