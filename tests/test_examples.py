@@ -13,12 +13,16 @@ from paddlecatch.scenario_file import load_scenario_file
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
-EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+ALL_EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+# evaluation config and sweep files (eval_*.toml, sweep_*.toml); the rest are scenario files
+EVAL_CONFIGS = [p for p in ALL_EXAMPLES if p.name.startswith("eval_")]
+SWEEPS = [p for p in ALL_EXAMPLES if p.name.startswith("sweep_")]
+EXAMPLES = [p for p in ALL_EXAMPLES if p not in EVAL_CONFIGS and p not in SWEEPS]
 
 
 def test_there_are_examples_and_the_readme_names_each():
-    assert len(EXAMPLES) >= 3
-    for path in EXAMPLES:
+    assert len(EXAMPLES) >= 3 and EVAL_CONFIGS and SWEEPS
+    for path in ALL_EXAMPLES:
         assert path.name in README, path.name
     for name in re.findall(r"examples/([\w.-]+)", README):
         assert (ROOT / "examples" / name).is_file(), name
@@ -46,3 +50,22 @@ def test_every_example_runs(path, tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == spec.scenario.name
     assert "outcome" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("path", EVAL_CONFIGS, ids=[p.stem for p in EVAL_CONFIGS])
+def test_every_eval_config_runs(path, tmp_path, capsys):
+    out = tmp_path / "eval"
+    assert main(["eval", "--config", str(path), "--n", "2", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["n"] == 2 and report["parameters"]["config_file"] == str(path)
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=[p.stem for p in SWEEPS])
+def test_every_sweep_parses(path):
+    """(test_eval_reports.py runs the shipped 2x2 sweep.)"""
+    from paddlecatch.sweep import load_sweep
+
+    sweep = load_sweep(path)
+    assert len(sweep.points) >= 2
+    for point in sweep.points:
+        point.config.check()

@@ -72,8 +72,9 @@ def _arrival_map(throws: list[dict]):
     side.set(xlabel="distance from the base [m]", ylabel="z [m]", title="(side)",
              aspect="equal")
     if seen:
-        top.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0),
-                   title="o intercept\nx closest", title_fontsize=7)
+        fig.legend(loc="lower center", bbox_to_anchor=(0.5, -0.08), ncol=len(seen) + 1,
+                   fontsize=8, title="o: at the intercept, x: closest approach (none planned)",
+                   title_fontsize=8)
     return fig
 
 
@@ -93,7 +94,10 @@ def _planning_time(throws: list[dict]):
     ms = np.array([t["planning_ms"] for t in throws if t.get("planning_ms") is not None])
     fig, ax = plt.subplots(figsize=(5, 3.2))
     if len(ms):
-        ax.hist(ms, bins=min(30, max(5, len(ms) // 4)), color="tab:blue")
+        lo, hi = max(float(ms.min()), 1e-3), max(float(ms.max()), 2e-3)
+        ax.hist(ms, bins=np.geomspace(lo, hi * 1.001, min(30, max(5, len(ms) // 4)) + 1),
+                color="tab:blue")
+        ax.set_xscale("log")
         ax.axvline(np.median(ms), color="k", lw=1, ls="--", label=f"median {np.median(ms):.1f} ms")
         ax.legend(fontsize=8)
     ax.set_xlabel("planning time [ms]")
