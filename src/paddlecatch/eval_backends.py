@@ -110,20 +110,26 @@ class RayBackend:
         import logging
         import signal
 
-        from paddlecatch.shutdown import SIGNALS
+        from paddlecatch.shutdown import SIGNALS, cleanup_on_exit
 
         ray = import_ray()
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no network: no usage report
         previous = {s: signal.getsignal(s) for s in SIGNALS}
         quiet = {"log_to_driver": False, "logging_level": logging.WARNING}
-        if address:
-            ray.init(address=address, **quiet)
-            self.jobs = max(1, int(ray.cluster_resources().get("CPU", 1)))
-        else:
-            ray.init(num_cpus=jobs, include_dashboard=False, **quiet)
-            self.jobs = jobs
-        for s, handler in previous.items():  # ray.init installs its own SIGTERM handler
-            signal.signal(s, handler)
+        try:  # an interrupt while Ray starts: shut down what started
+            with cleanup_on_exit(ray.shutdown):
+                if address:
+                    ray.init(address=address, **quiet)
+                    self.jobs = max(1, int(ray.cluster_resources().get("CPU", 1)))
+                else:
+                    ray.init(num_cpus=jobs, include_dashboard=False, **quiet)
+                    self.jobs = jobs
+        except BaseException:
+            ray.shutdown()
+            raise
+        finally:
+            for s, handler in previous.items():  # ray.init installs its own SIGTERM handler
+                signal.signal(s, handler)
         self.ray = ray
         self.task = ray.remote(num_cpus=1)(run_chunk)
         self.pending: list = []
