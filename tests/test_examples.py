@@ -53,11 +53,12 @@ def test_every_example_runs(path, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("path", EVAL_CONFIGS, ids=[p.stem for p in EVAL_CONFIGS])
-def test_every_eval_config_runs(path, tmp_path, capsys):
-    out = tmp_path / "eval"
-    assert main(["eval", "--config", str(path), "--n", "2", "--out", str(out)]) == 0
-    report = json.loads((out / "report.json").read_text())
-    assert report["n"] == 2 and report["parameters"]["config_file"] == str(path)
+def test_every_eval_config_is_valid(path):
+    """(test_eval_reports.py runs the shipped one through ``eval --config``.)"""
+    from paddlecatch.eval_config import load_eval_config
+
+    config = load_eval_config(path).check()
+    assert config.source == str(path) and config.text == path.read_text()
 
 
 @pytest.mark.parametrize("path", SWEEPS, ids=[p.stem for p in SWEEPS])

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from paddlecatch.eval_backends import BACKENDS, import_ray
 from paddlecatch.evaluate import evaluate as _evaluate
-from paddlecatch.evaluate import write_report
 from paddlecatch.exceptions import ConfigError
 
 
@@ -22,7 +22,8 @@ def _count(name: str, value, low: int) -> int:
 
 def evaluate(n: int = 200, *, seed: int = 0, robot: str = "ideal", throws: str = "human",
              jobs: int | None = None, slowdown: float | None = None, crosscheck: bool = False,
-             progress: bool = False, out_dir: str | Path | None = None) -> dict:
+             progress: bool = False, out_dir: str | Path | None = None,
+             backend: str = "processes", address: str | None = None) -> dict:
     """Run the random throws of seeds ``seed .. seed + n - 1`` and return the report.
 
     Args:
@@ -32,7 +33,9 @@ def evaluate(n: int = 200, *, seed: int = 0, robot: str = "ideal", throws: str =
         slowdown: a fixed slowdown T_s [s] (default: the planner chooses).
         crosscheck: also replay every episode in MuJoCo (the report's ``crosscheck`` block).
         progress: draw a progress bar on stderr.
-        out_dir: also write ``report.json`` there.
+        out_dir: also write ``report.json``, ``throws.csv`` and ``report.html`` there.
+        backend: ``processes`` (default) or ``ray`` (the ``ray`` extra); address: a Ray
+            cluster's (default: a local Ray instance).
 
     Returns:
         The ``report.json`` dict: ``counts`` per outcome, ``share_caught``, the contact
@@ -52,14 +55,23 @@ def evaluate(n: int = 200, *, seed: int = 0, robot: str = "ideal", throws: str =
         raise ConfigError("throws", f"unknown distribution {throws!r}",
                           ", ".join(THROW_DISTRIBUTIONS))
     build_system(robot, slowdown)  # the profile and the slowdown, before any worker starts
+    if backend not in BACKENDS:
+        raise ConfigError("backend", f"unknown backend {backend!r}", ", ".join(BACKENDS))
+    if address and backend != "ray":
+        raise ConfigError("address", "joins a Ray cluster: give it with backend ray", "ray")
+    if backend == "ray":
+        import_ray()
     if crosscheck:
         from paddlecatch.mujoco_world import import_mujoco
 
         import_mujoco()
     report = _evaluate(n, seed, jobs, robot, slowdown, progress=progress, throws=throws,
-                       crosscheck=crosscheck)
+                       crosscheck=crosscheck, backend=backend, address=address)
     if out_dir is not None:
-        write_report(report, out_dir)
+        from paddlecatch.eval_outputs import write_eval_outputs
+
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        write_eval_outputs(report, out_dir)
     return report
 
 
