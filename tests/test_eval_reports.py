@@ -148,8 +148,8 @@ def test_a_2x2_sweep_writes_its_table_plot_and_every_point(tmp_path, capsys):
     out = tmp_path / "sweep"
     assert main(["sweep", "--config", str(SWEEP_EXAMPLE), "--n", "2", "--out", str(out)]) == 0
     rows = read_throws(out / "sweep.csv")  # any CSV with a header
-    assert [(r["physics.stickiness"], r["controller.slowdown"]) for r in rows] == [
-        ("0.05", "0.3"), ("0.05", "0.5"), ("0.1", "0.3"), ("0.1", "0.5")]
+    assert [(r["physics.stickiness"], r["paddle.restitution"]) for r in rows] == [
+        ("0.05", "0.3"), ("0.05", "0.7"), ("0.2", "0.3"), ("0.2", "0.7")]
     html = (out / "sweep.html").read_text()
     for name in PLOTS:
         assert f'id="{name}"' in html and "data:image/png;base64," in html
@@ -159,8 +159,10 @@ def test_a_2x2_sweep_writes_its_table_plot_and_every_point(tmp_path, capsys):
         assert float(r["share_caught"]) == report["share_caught"]
         point = report["parameters"]["sweep_point"]
         assert point == {"physics.stickiness": float(r["physics.stickiness"]),
-                         "controller.slowdown": float(r["controller.slowdown"])}
-        assert report["parameters"]["slowdown_s"] == point["controller.slowdown"]
+                         "paddle.restitution": float(r["paddle.restitution"])}
+        assert report["parameters"]["overrides"] == {
+            "physics": {"stickiness": point["physics.stickiness"]},
+            "paddle": {"restitution": point["paddle.restitution"]}}
         assert (out / r["report"]).with_name("throws.csv").exists()
     assert "caught" in capsys.readouterr().out
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(STAGE_PREFIX)]

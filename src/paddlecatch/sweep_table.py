@@ -3,7 +3,8 @@
 Columns: ``point`` (its number; its report is in ``points/NNN/``), one column per
 axis (named as in the ``[sweep]`` table: ``physics.stickiness``, a range as
 ``low;high``), ``n``, ``share_caught``, ``count_<outcome>`` for every outcome seen in
-the sweep, ``mismatch_median_m_s`` and ``mismatch_p95_m_s`` (first contact),
+the sweep, ``caught_contacts_median`` (touches of a catch), ``mismatch_median_m_s`` and
+``mismatch_p95_m_s`` (first contact),
 ``offset_median_m``, ``planning_median_ms``, ``planning_p95_ms``,
 ``worst_limit_ratio``, ``wall_s`` and ``report`` (the point's report.json, relative).
 """
@@ -31,7 +32,9 @@ def sweep_row(point, report: dict) -> dict:
     row = {"point": point.index, **{n: _value(v) for n, v in point.values}, "n": report["n"],
            "share_caught": report["share_caught"]}
     row.update({f"count_{k}": v for k, v in report["counts"].items()})
+    contacts = sorted(t["contacts"] for t in report["per_throw"] if t["outcome"] == "caught")
     row.update({
+        "caught_contacts_median": contacts[len(contacts) // 2] if contacts else None,
         "mismatch_median_m_s": _stat(report, "contact_mismatch", "median"),
         "mismatch_p95_m_s": _stat(report, "contact_mismatch", "p95"),
         "offset_median_m": _stat(report, "contact_offset", "median"),

@@ -18,6 +18,12 @@ def _label(value) -> str:
     return ";".join(str(v) for v in value) if isinstance(value, list) else str(value)
 
 
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
 def _lines(sweep, rows: list[dict], key: str, scale: float, ylabel: str):
     (first, xs), *others = sweep.axes
     fig, ax = plt.subplots(figsize=(6, 3.8))
@@ -33,6 +39,8 @@ def _lines(sweep, rows: list[dict], key: str, scale: float, ylabel: str):
         ax.plot([x for x, _ in pts], [scale * y for _, y in pts], "o-", label=label)
     if not numeric:
         ax.set_xticks(range(len(xs)), [_label(x) for x in xs])
+    if key == "share_caught":
+        ax.set_ylim(-5, 105)
     ax.set_xlabel(first)
     ax.set_ylabel(ylabel)
     if others:
@@ -49,8 +57,7 @@ def write_sweep_html(sweep, rows: list[dict], path: str | Path) -> Path:
                                   "first-contact mismatch, median [m/s]")),
                 "mismatch", "median first-contact mismatch at each grid point"),
             "<h2>Grid points</h2>",
-            table([tuple("" if r.get(k) is None else r.get(k) for k in header) for r in rows],
-                  tuple(header))]
+            table([tuple(_cell(r.get(k)) for k in header) for r in rows], tuple(header))]
     if sweep.base.text:
         body += [f"<h2>Sweep file {sweep.base.source}</h2>", pre(sweep.base.text)]
     return write_page(path, f"paddlecatch sweep: {len(rows)} points", body)
