@@ -72,7 +72,7 @@ def _arrival_map(throws: list[dict]):
     side.set(xlabel="distance from the base [m]", ylabel="z [m]", title="(side)",
              aspect="equal")
     if seen:
-        fig.legend(loc="lower center", bbox_to_anchor=(0.5, -0.08), ncol=len(seen) + 1,
+        fig.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=len(seen) + 1,
                    fontsize=8, title="o: at the intercept, x: closest approach (none planned)",
                    title_fontsize=8)
     return fig
