@@ -55,24 +55,20 @@ def test_throws_csv_has_a_row_per_throw(eval_dir):
         assert row["arrival"] in ("intercept", "closest")
 
 
-def test_report_html_shows_its_plots_in_chromium(eval_dir, tmp_path):
-    from paddlecatch.viz.eval_report import PLOTS
-
-    html = (eval_dir / "report.html").read_text()
-    assert "http://" not in html and "https://" not in html and "<script" not in html
-    for name in PLOTS:
-        assert f'id="{name}"' in html
+def _images_in_chromium(html_path: Path, profile: Path) -> list[list]:
+    """[id, complete, naturalWidth, naturalHeight] of every image of the page, opened in
+    headless Chromium with the network blocked (skips when Chromium is missing)."""
     from test_replay import Browser, _chromium, non_local_requests
 
     chromium = _chromium()
     if chromium is None:
         pytest.skip("chromium is not installed (Debian: apt-get install chromium)")
-    browser = Browser(chromium, tmp_path / "profile")
+    browser = Browser(chromium, profile)
     try:
         page = browser.page()
         page.call("Network.enable")
         page.call("Page.enable")
-        page.call("Page.navigate", url=(eval_dir / "report.html").resolve().as_uri())
+        page.call("Page.navigate", url=html_path.resolve().as_uri())
         page.wait_for("document.readyState === 'complete'")
         images = page.evaluate("[...document.images].map(i => [i.id, i.complete, "
                                "i.naturalWidth, i.naturalHeight])")
@@ -80,10 +76,21 @@ def test_report_html_shows_its_plots_in_chromium(eval_dir, tmp_path):
         page.close()
     finally:
         browser.close()
-    assert [i[0] for i in images] == list(PLOTS)
+    assert blocked == []
     for name, complete, width, height in images:
         assert complete and width > 200 and height > 150, (name, width, height)
-    assert blocked == []
+    return images
+
+
+def test_report_html_shows_its_plots_in_chromium(eval_dir, tmp_path):
+    from paddlecatch.viz.eval_report import PLOTS
+
+    html = (eval_dir / "report.html").read_text()
+    assert "http://" not in html and "https://" not in html and "<script" not in html
+    for name in PLOTS:
+        assert f'id="{name}"' in html
+    images = _images_in_chromium(eval_dir / "report.html", tmp_path / "profile")
+    assert [i[0] for i in images] == list(PLOTS)
 
 
 def test_a_config_file_sets_the_evaluation_and_flags_win(tmp_path, capsys):
@@ -167,6 +174,11 @@ def test_a_2x2_sweep_writes_its_table_plot_and_every_point(tmp_path, capsys):
     assert "caught" in capsys.readouterr().out
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(STAGE_PREFIX)]
     check_replaceable(out)  # a rerun may replace the sweep folder whole (it is paddlecatch's)
+    from test_replay import _chromium
+
+    if _chromium() is not None:  # (the report.html test skips, saying so, without it)
+        images = _images_in_chromium(out / "sweep.html", tmp_path / "profile")
+        assert [i[0] for i in images] == list(PLOTS)
 
 
 def test_ray_gives_the_process_pools_throws(tmp_path):
