@@ -86,7 +86,6 @@ def test_a_scenario_file_applies_its_tables_and_the_keywords_win(tmp_path):
     ({"scenario": "side", "throws": "toss"}, "throws"),
     ({"scenario": "random", "throws": "fast"}, "throws"),
     ({"robot": "kuka"}, "robot"),
-    ({"sensing": "camera"}, "sensing"),
     ({"sensing": "radar"}, "sensing"),
     ({"duration_s": -1.0}, "duration_s"),
     ({"duration_s": 100.0}, "duration_s"),

@@ -121,7 +121,9 @@ def test_perfect_sensing_is_the_truth_and_other_modes_are_refused():
     sensed = make_sensor("perfect").observe(0.1, p, v)
     assert sensed.p_world is p and sensed.v_world is v
     assert isinstance(make_sensor(), PerfectSensor)
-    with pytest.raises(ConfigError, match="not available yet.*perfect"):
-        check_sensing("camera")
-    with pytest.raises(ConfigError, match="unknown sensing mode"):
+    assert check_sensing("camera") == "camera"
+    camera = make_sensor("camera")
+    assert camera.mode == "camera"
+    assert np.all(np.isnan(camera.observe(0.0, p, v).p_world))  # not seen yet
+    with pytest.raises(ConfigError, match="unknown sensing mode.*perfect, camera"):
         make_sensor("radar")

@@ -134,7 +134,7 @@ class EpisodeController:
             raise ConfigError("controller", f"{type(controller).__name__} has no tick method",
                               "an object with tick(t, q, arm, p_ball, v_ball) -> (7,) rad/s")
         self.controller = controller
-        self.sensor = make_sensor(sensing)
+        self.sensor = make_sensor(sensing, physics=system.physics)
         self.filter = CommandFilter(system)
 
     @property

@@ -47,6 +47,8 @@ from paddlecatch.world_step import body_at, exact_body_step, world_step
 NO_PLAN_DURATION = 2.5
 BUILTIN = "catcher"  # Episode.controller of the built-in planner and catcher
 MAX_REPLAN_TRIES = 20  # replan attempts per episode, successful or not (one per separation)
+BELIEF_EXTRA_S = 3.0  # s: room for a camera episode's first plan, made in flight
+NOT_SEEN = "no plan: the estimate never became good enough to plan on"
 @dataclass(frozen=True)
 class Episode:
     """A recorded catch, one row per 1 ms step (SI units, world = base frame).
@@ -78,6 +80,8 @@ class Episode:
         body_parts: names of the robot's parts that ``body_part`` indexes.
         controller: ``BUILTIN`` (the planner and its catcher), or the class name of
             the controller that ran the episode instead (no plan then).
+        sensing: None with ``perfect`` sensing; with the ``camera``, its
+            :class:`SensingRecord` (the measurements, the estimates, every plan).
     """
 
     t: np.ndarray
@@ -108,6 +112,7 @@ class Episode:
     replans: tuple = ()
     body_parts: tuple = ()
     controller: str = BUILTIN
+    sensing: SensingRecord | None = field(default=None, repr=False)
 
     ARRAYS = (
         "t", "q", "dq", "tip_pos", "tip_vel", "tip_rot", "ball_pos", "ball_vel", "ball_spin",
@@ -117,6 +122,49 @@ class Episode:
 
     def __len__(self) -> int:
         return len(self.t)
+
+
+@dataclass(frozen=True)
+class SensingRecord:
+    """What the camera's catcher saw and planned (``camera`` sensing), one row per
+    measurement that reached the estimator (F of them) and per plan (M).
+
+    Attributes:
+        frame_t: (F,) when it arrived [s]; frame_t_capture: (F,) its instant [s];
+        frame_p: (F, 3) measured centre [m]; frame_accepted: (F,) passed the gate;
+        estimate: (F, n) the estimate at frame_t (p [m], v [m/s], and the drag per
+            mass [1/m] when it is a state; NaN before the filter started);
+        covariance: (F, n, n) its covariance [SI];
+        true_p, true_v: (F, 3) the true ball at frame_t [m, m/s];
+        plan_t: (M,) when each plan was made [s]; plan_adopted: (M,) bool;
+        plan_intercept_t: (M,) its intercept time [s] (NaN: none found);
+        plan_intercept_p, plan_intercept_v: (M, 3) the ball there [m, m/s];
+        plan_ms: (M,) its wall time [ms]; plan_why: reasons (first, moved, retry);
+        estimate_at_contact: (p, v) the catcher's ball at the planned intercept's
+            tick and the true one: (2, 2, 3) [[p_est, v_est], [p_true, v_true]]
+            (NaN when there was no plan).
+        mode: ``camera``; camera, estimator: their configurations as dicts.
+    """
+
+    frame_t: np.ndarray
+    frame_t_capture: np.ndarray
+    frame_p: np.ndarray
+    frame_accepted: np.ndarray
+    estimate: np.ndarray
+    covariance: np.ndarray
+    true_p: np.ndarray
+    true_v: np.ndarray
+    plan_t: np.ndarray
+    plan_adopted: np.ndarray
+    plan_intercept_t: np.ndarray
+    plan_intercept_p: np.ndarray
+    plan_intercept_v: np.ndarray
+    plan_ms: np.ndarray
+    plan_why: tuple
+    estimate_at_contact: np.ndarray
+    mode: str = "camera"
+    camera: dict = field(default_factory=dict)
+    estimator: dict = field(default_factory=dict)
 
 
 class _Recorder:
@@ -197,7 +245,7 @@ def check_start(system: CatchSystem, scenario: Scenario) -> None:
 
 
 def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | None = None,
-                controller=None) -> Episode:
+                controller=None, sensing=None) -> Episode:
     """Plan and simulate one catch of ``scenario`` (deterministic).
 
     Args:
@@ -206,6 +254,10 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
             adapts a user's controller): nothing is planned then (the plan holds only the
             ball's predicted path) and the episode lasts ``NO_PLAN_DURATION`` unless
             ``max_duration`` says otherwise.
+        sensing: None or a :class:`~paddlecatch.sensing.config.SensingConfig`: with
+            mode ``camera`` the built-in catcher sees the camera's estimate and plans in
+            flight (:mod:`paddlecatch.sensed_catch`); ``perfect`` (or None): the true
+            ball, one plan at t = 0.
 
     Raises:
         ScenarioError: the ball starts inside or touching the robot (:func:`check_start`).
@@ -218,7 +270,15 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
         name = getattr(controller, "name", type(controller).__name__)
         return _run(system, scenario, ball, _unplanned(system, ball), controller, 0, max_duration,
                     name)
-    plan = plan_realtime(system, ball, 0.0)
+    belief = None
+    if sensing is not None and sensing.mode == "camera":
+        from paddlecatch.sensed_catch import SensedCatch
+
+        belief = SensedCatch(system, sensing)
+        path = predict_flight_fast(ball, system.planner.horizon, belief.planner_system.physics)
+        plan = PlanResult(None, NOT_SEEN, {}, 0.0, path)
+    else:
+        plan = plan_realtime(system, ball, 0.0)
     max_replans = system.planner.max_replans if system.profile.recover_bounces else 0
     catcher = Catcher(
         system.controller, physics, system.q_start, system.length_scale, system.standoff,
@@ -228,7 +288,8 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
         q_range=np.stack([system.profile.limits.q_min, system.profile.limits.q_max]),
         max_speed=system.planner.max_speed_ratio * system.profile.limits.dq_max,
     )
-    return _run(system, scenario, ball, plan, catcher, max_replans, max_duration, BUILTIN)
+    return _run(system, scenario, ball, plan, catcher, max_replans, max_duration, BUILTIN,
+                belief)
 
 
 def _unplanned(system: CatchSystem, ball) -> PlanResult:
@@ -238,14 +299,20 @@ def _unplanned(system: CatchSystem, ball) -> PlanResult:
 
 
 def _run(system: CatchSystem, scenario: Scenario, ball, plan: PlanResult, catcher,
-         max_replans: int, max_duration: float | None, name: str) -> Episode:
-    """The episode's loop (see the module docstring), ticking ``catcher``."""
+         max_replans: int, max_duration: float | None, name: str, belief=None) -> Episode:
+    """The episode's loop (see the module docstring), ticking ``catcher``; with a
+    ``belief`` (:class:`paddlecatch.sensed_catch.SensedCatch`) the catcher sees and
+    plans on its estimate instead of the true ball."""
     physics, dt = system.physics, system.physics.dt
     face = float(catcher.face)
     duration = _duration(system, plan) if max_duration is None else max_duration
     steps = int(round(duration / dt))
     capacity = steps + (0 if max_duration is not None else
                         int(round(max_replans * (NO_PLAN_DURATION + 1.0) / dt)))
+    if belief is not None and max_duration is None:  # the first plan comes in flight
+        capacity += int(round(BELIEF_EXTRA_S / dt))
+    belief_plan = None
+    truth_at_frames = []
     rec = _Recorder()
     replans = []
     q = system.q_start.copy()
@@ -255,15 +322,33 @@ def _run(system: CatchSystem, scenario: Scenario, ball, plan: PlanResult, catche
             ball.p_world, ball.v_world, ball.w_world, int(catcher.phase), False, 0, 0,
             np.zeros(3), np.nan, np.inf, 0, -1, np.inf)
     k = 0
+    touched = False  # the paddle felt the ball in the last tick
     while k < steps:
         t = k * dt
-        if catcher.needs_replan:
+        seen = ball
+        if belief is not None:
+            n_frames = len(belief.sensor.frames)
+            p_seen, v_seen = belief.see(t, q, arm, ball.p_world, ball.v_world, catcher,
+                                        touched)
+            for _ in range(len(belief.sensor.frames) - n_frames):
+                truth_at_frames.append((ball.p_world, ball.v_world))
+            seen = ball._replace(p_world=p_seen, v_world=v_seen, w_world=np.zeros(3))
+            if catcher.face != face:  # the first plan chose the back face
+                face = float(catcher.face)
+                arm = system.arm_at(q, face)
+            if belief.plan is not belief_plan:
+                belief_plan = belief.plan
+                if max_duration is None:
+                    steps = min(max(steps, int(round(_duration(system, belief_plan) / dt))),
+                                capacity)
+        if catcher.needs_replan and not np.isnan(seen.p_world[0]):
             n_ok = sum(r.plan is not None for _, r in replans)
             if n_ok < max_replans and len(replans) < MAX_REPLAN_TRIES:
                 # plan from the ball's state now and the arm's motion (if nothing is
                 # reachable, the paddle settles until the next separation)
                 dq_now, ddq_now = catcher.arm_state
-                new = plan_realtime(system, ball, t, q, dq_now=dq_now, ddq_now=ddq_now,
+                new = plan_realtime(system if belief is None else belief.planner_system,
+                                    seen, t, q, dq_now=dq_now, ddq_now=ddq_now,
                                     face=catcher.face)
                 replans.append((t, new))
                 catcher.retarget(t, _targets(new))
@@ -273,7 +358,10 @@ def _run(system: CatchSystem, scenario: Scenario, ball, plan: PlanResult, catche
             else:
                 catcher.needs_replan = False
                 catcher.replan_enabled = False
-        dq = catcher.tick(t, q, arm, ball.p_world, ball.v_world)
+        if belief is None:
+            dq = catcher.tick(t, q, arm, seen.p_world, seen.v_world)
+        else:
+            dq = belief.tick(catcher, t, q, arm, seen.p_world, seen.v_world)
         moved = world_step(system, q, dq, face, arm, ball, body)  # steps 2-3
         step = moved.ball
         if step.body_gap_raw <= 0.0:  # a capsule touched: the part's exact geometry decides
@@ -282,6 +370,7 @@ def _run(system: CatchSystem, scenario: Scenario, ball, plan: PlanResult, catche
         ball = step.state
         p_tip, R_face = arm.p_world_tip[0], arm.R_world_face[0]
         touching = step.paddle_gap_raw <= physics.contact_tolerance
+        touched = step.paddle_event != ContactEvent.NONE or touching
         rec.add(  # in the order of _Recorder.FIELDS
             (k + 1) * dt, q, dq, p_tip, v_tip, R_face, ball.p_world, ball.v_world, ball.w_world,
             int(catcher.phase), touching, int(step.paddle_event), int(step.ground_event),
@@ -291,10 +380,17 @@ def _run(system: CatchSystem, scenario: Scenario, ball, plan: PlanResult, catche
         k += 1
         if _finished(catcher, k * dt, system):
             break
-    return Episode(**rec.finish(), plan=plan, scenario=scenario, system=system,
+    rows = rec.finish()
+    record = None
+    if belief is not None:
+        from paddlecatch.sensed_catch import sensing_record
+
+        plan = belief.plan or belief.last_result or plan
+        record = sensing_record(belief, truth_at_frames, rows)
+    return Episode(**rows, plan=plan, scenario=scenario, system=system,
                    face=catcher.face, arm_stopped_t=catcher.arm_stopped_t,
                    frozen_t=catcher.frozen_t, replans=tuple(replans),
-                   body_parts=system.collision.names, controller=name)
+                   body_parts=system.collision.names, controller=name, sensing=record)
 
 
 def _finished(catcher: Catcher, t: float, system: CatchSystem) -> bool:

@@ -171,7 +171,7 @@ def simulate(scenario="drop-down", *, robot: str = "ideal", sensing: str = "perf
             path of a TOML scenario file (its tables apply; ``overrides`` win).
         robot: profile, ``ideal`` or ``panda`` (Franka's limits enforced).
         sensing: how the controller sees the ball (:mod:`paddlecatch.sensing`):
-            ``perfect``.
+            ``perfect`` or ``camera`` (the default camera and estimator).
         seed: the random throw's seed (``random`` only; default 0).
         throws: the random throw's family, ``human`` (default), ``gentle`` or ``toss``.
         controller: None for the built-in planner and catcher, or a
@@ -199,7 +199,9 @@ def simulate(scenario="drop-down", *, robot: str = "ideal", sensing: str = "perf
         groups.setdefault(g, {}).update(values)
     system = system_for(robot, groups)
     if controller is None:
-        return Episode(run_episode(system, scene, duration))
+        from paddlecatch.sensing.config import SensingConfig
+
+        return Episode(run_episode(system, scene, duration, sensing=SensingConfig(sensing)))
     driven = EpisodeController(controller, system, sensing)
     record = run_episode(system, scene, duration, controller=driven)
     if not driven.reports_stop:  # when the arm stopped, read from its commands

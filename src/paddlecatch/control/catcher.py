@@ -90,6 +90,9 @@ class Catcher:
             to the others (Franka's range by default).
         max_speed: (7,) the ``ideal`` arm's joint speed guard [rad/s]: a command
             faster than this on any joint is scaled down as a whole (None: none).
+        intercept_offset: None, or (3,) position [m] and (3,) velocity [m/s] added to
+            stage 1's reference (the camera's catcher moves the intercept by what its
+            estimate has learnt since the plan, :mod:`paddlecatch.sensed_catch`).
     """
 
     controller: ControllerConfig
@@ -125,6 +128,7 @@ class Catcher:
     q_range: np.ndarray = field(default_factory=lambda: np.stack(
         [FRANKA_PANDA_LIMITS.q_min, FRANKA_PANDA_LIMITS.q_max]))
     max_speed: np.ndarray | None = None
+    intercept_offset: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def face(self) -> int:
@@ -377,6 +381,9 @@ class Catcher:
             sp = self.targets.spline
             K.spline_into(t, dt, sp.t0[0], sp.t_c[0], sp.coeffs[0], sp.n0[0], sp.axis[0],
                           sp.angle[0], *out)
+            if self.intercept_offset is not None:
+                out[0][:] += self.intercept_offset[0]
+                out[1][:] += self.intercept_offset[1]
             return ref
         ctrl = self.controller
         br = self.targets.ball_ref

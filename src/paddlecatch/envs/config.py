@@ -95,6 +95,9 @@ class CatchEnvConfig:
     def __post_init__(self) -> None:
         get_profile(self.robot)
         check_sensing(self.sensing)
+        if self.sensing != "perfect":  # its observation would be NaN until the first frames
+            raise ConfigError("sensing", f"{self.sensing!r} sensing is not available in the "
+                              "environment yet", "perfect")
         if self.control_mode not in CONTROL_MODES:
             raise ConfigError("control_mode", f"got {self.control_mode!r}", ", ".join(CONTROL_MODES))
         repeat = self.action_repeat

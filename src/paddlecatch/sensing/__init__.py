@@ -3,15 +3,19 @@
 The world holds the true ball; a controller sees it only through a
 :class:`BallSensor` made by :func:`make_sensor` - a user's
 :class:`~paddlecatch.controller.Controller` run by :func:`paddlecatch.simulate`
-and the Gymnasium environment's observation alike. Today there is one mode:
+and the Gymnasium environment's observation alike. Two modes:
 
 * ``perfect``: the sensor reports the true centre and velocity, at once.
+* ``camera``: a simulated camera (:mod:`paddlecatch.sensing.camera`: rate,
+  latency, noise, dropped frames) and an extended Kalman filter with the drag
+  model (:mod:`paddlecatch.sensing.estimator`) behind the same interface
+  (:class:`~paddlecatch.sensing.camera_sensor.CameraSensor`): the estimate,
+  predicted across the latency to the tick's time.
 
-A camera model (latency, noise, a filter) is planned; it will be another mode
-behind this interface, and every caller of :func:`make_sensor` gets it.
 (The built-in catcher's episode, :func:`paddlecatch.episode.run_episode`
-without a controller, reads the true ball directly: with perfect sensing that
-is the same thing.)
+without a controller, reads the true ball directly with ``perfect`` sensing -
+the same thing - and its camera's estimate otherwise, through
+:mod:`paddlecatch.sensed_catch`.)
 """
 
 from __future__ import annotations
@@ -22,8 +26,8 @@ import numpy as np
 
 from paddlecatch.exceptions import ConfigError
 
-SENSING_MODES = ("perfect",)
-PLANNED_SENSING_MODES = ("camera",)
+SENSING_MODES = ("perfect", "camera")
+PLANNED_SENSING_MODES: tuple[str, ...] = ()
 
 
 class SensedBall(NamedTuple):
@@ -67,13 +71,23 @@ def check_sensing(mode: str) -> str:
     raise ConfigError("sensing", f"unknown sensing mode {mode!r}", ", ".join(SENSING_MODES))
 
 
-def make_sensor(mode: str = "perfect") -> BallSensor:
+def make_sensor(mode: str = "perfect", camera=None, estimator=None, physics=None) -> BallSensor:
     """A fresh sensor of ``mode`` for one episode (see the module docstring).
+
+    Args:
+        camera, estimator: ``camera``: a :class:`~paddlecatch.sensing.camera.CameraConfig`
+            and an :class:`~paddlecatch.sensing.estimator.EstimatorConfig` (defaults if None);
+        physics: the ball's :class:`~paddlecatch.ball.params.PhysicsConfig` (its size, mass,
+            gravity, step; default if None).
 
     Raises:
         ConfigError: an unknown or not yet available mode (the message lists the valid ones).
     """
     check_sensing(mode)
+    if mode == "camera":
+        from paddlecatch.sensing.camera_sensor import CameraSensor
+
+        return CameraSensor(camera, estimator, physics)
     return PerfectSensor()
 
 

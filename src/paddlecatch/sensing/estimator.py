@@ -2,8 +2,9 @@
 optionally, the drag) with the flight model of :mod:`paddlecatch.sensing.flight_model`.
 
 * **Initialisation** from the first ``init_frames`` frames: the weighted least-squares
-  fit of ``z_i = p + v tau_i + g tau_i^2 / 2`` (tau_i the frame's time from the last
-  one; drag neglected over those few frames), whose covariance
+  fit of ``z_i = p + v tau_i + g (tau_i^2 + tau_i dt) / 2`` (tau_i <= 0 the frame's
+  time from the last one: the 1 ms semi-implicit Euler flight exactly; drag
+  neglected over those few frames), whose covariance
   ``(sum A_i^T R_i^-1 A_i)^-1`` starts the filter, times ``init_inflation``.
 * **Predict** to each frame's instant (1 ms steps, the world's own step), then
   **update** with its position: ``K = P H^T S^-1``, Joseph form.
@@ -141,7 +142,8 @@ class BallFilter:
             A = np.hstack([np.eye(3), tau * np.eye(3)])
             W = np.linalg.inv(m.R + 1e-12 * np.eye(3))
             info += A.T @ W @ A
-            rhs += A.T @ W @ (m.p_world - 0.5 * self.g_world * tau**2)
+            # the world's semi-implicit Euler: p(tau) = p + v tau + g (tau^2 + tau dt) / 2
+            rhs += A.T @ W @ (m.p_world - 0.5 * self.g_world * (tau**2 + tau * self.dt))
         cov = np.linalg.inv(info)
         x = cov @ rhs
         P = cov * self.cfg.init_inflation
@@ -152,6 +154,12 @@ class BallFilter:
                        * self.cfg.drag_sigma) ** 2
         self.t, self.x, self.P = last, x, P
         self._first = []
+
+    def restart(self) -> None:
+        """Forget the state: start again from the next frames (the ball's motion changed)."""
+        self.x = self.P = self.t = None
+        self._first = []
+        self._in_a_row = 0
 
     def update(self, m: Measurement) -> bool:
         """Take measurement ``m`` (frames in the order of their instants); False when

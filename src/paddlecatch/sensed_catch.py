@@ -1,0 +1,341 @@
+"""The built-in catcher with ``camera`` sensing: what it believes about the ball, and
+when it plans.
+
+The world steps the true ball (drag as ``system.physics`` says); the catcher sees
+only the camera's estimate (:class:`~paddlecatch.sensing.camera_sensor.CameraSensor`)
+and the planner predicts with the *estimator's* drag (:func:`planning_system`).
+Per 1 ms tick, before the catcher's tick, :meth:`SensedCatch.see`:
+
+1. shows the true ball to the camera and reads the estimate at the tick's time;
+2. on a tick where a frame arrived, while the paddle has not yet met the ball:
+   * **the first plan** once the estimate is good enough
+     (:meth:`~paddlecatch.sensing.estimator.BallFilter.ready`: the largest standard
+     deviation of the position under ``ready_sigma_p``, of the velocity under
+     ``ready_sigma_v``);
+   * **a new plan** when the ball's predicted position at the plan's intercept time
+     moves by more than ``replan.tol_position_m``, or its velocity there by more
+     than ``replan.tol_velocity_mps``, and the intercept is at least
+     ``replan.min_lead_s`` away. While the arm waits a plan starts from rest; once
+     it moves, from its current joint velocity and acceleration (stage 1's spline
+     starts from the tip's motion now: the commanded velocity does not jump). A
+     plan that finds no intercept leaves the last one standing;
+3. after the planned intercept, from the tick the paddle feels the ball (a
+   touch: the wrist's force sensing, Franka's external wrench estimate, not the
+   camera), the ball is believed to ride on the face: the catcher's ball is the
+   stage-2 reference across the face and the face itself along its normal (the
+   filter's free flight is wrong on the paddle, and the camera's millimetres
+   would push the face into the ball); until a measurement shows it
+   more than ``replan.separation_m`` off the face (a bounce): then the filter
+   starts again from the next frames, and the catcher rides on the paddle's
+   belief until it has.
+
+Plans are made at frame instants, synchronously here (the simulation is
+deterministic); each records its wall time (``planning_ms``), which a real-time
+loop would have to fit in the frame. ``tests/test_sensed_catch.py``.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+
+from paddlecatch.ball.kernels import predict_flight_fast
+from paddlecatch.ball.state import BallState
+from paddlecatch.control import kernels as K
+from paddlecatch.control.catcher import Catcher, CatchTargets
+from paddlecatch.control.phases import Phase
+from paddlecatch.control.splines import smoothstep7
+from paddlecatch.control.tracking import ArmKinematics
+from paddlecatch.identity_cache import by_identity
+from paddlecatch.planning.intercept import PlanResult
+from paddlecatch.planning.realtime import plan_realtime
+from paddlecatch.planning.system import CatchSystem
+from paddlecatch.sensing import make_sensor
+from paddlecatch.sensing.config import SensingConfig
+
+IN_FLIGHT = (Phase.WAITING, Phase.INTERCEPT)
+
+
+@by_identity
+def planning_system(system: CatchSystem, drag: bool, drag_coefficient: float) -> CatchSystem:
+    """``system`` with the physics the estimator assumes (its drag): what the planner
+    predicts the ball's path with."""
+    if system.physics.drag == drag and (
+            not drag or system.physics.drag_coefficient == drag_coefficient):
+        return system
+    physics = dataclasses.replace(system.physics, drag=drag, drag_coefficient=drag_coefficient)
+    return dataclasses.replace(system, physics=physics)
+
+
+class PlanRecord(NamedTuple):
+    """One plan the camera's catcher made.
+
+    Attributes:
+        t: when [s]; result: the planner's result; adopted: the catcher follows it;
+        why: ``first``, ``moved`` (the intercept moved) or ``retry`` (no plan yet).
+    """
+
+    t: float
+    result: PlanResult
+    adopted: bool
+    why: str
+
+
+def _targets(result: PlanResult) -> CatchTargets | None:
+    p = result.plan
+    if p is None:
+        return None
+    return CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref, p.match)
+
+
+class SensedCatch:
+    """The camera, its estimate and the plans of one episode (stateful).
+
+    Args:
+        system: the episode's (true) system; sensing: the camera mode's configuration.
+
+    Attributes:
+        sensor: the :class:`~paddlecatch.sensing.camera_sensor.CameraSensor`;
+        plans: :class:`PlanRecord` of every plan, in order;
+        plan: the last adopted plan's result (None until the first).
+        contact_t: the first tick the paddle touched the ball in the catcher's belief.
+    """
+
+    def __init__(self, system: CatchSystem, sensing: SensingConfig) -> None:
+        est = sensing.estimator
+        self.system = system
+        self.cfg = sensing.replan
+        self.planner_system = planning_system(system, est.drag, est.drag_coefficient)
+        self.sensor = make_sensor("camera", sensing.camera, est, system.physics)
+        self.plans: list[PlanRecord] = []
+        self.plan: PlanResult | None = None
+        self._n_frames = 0
+        self.contact_t: float | None = None
+        self.at_intercept: tuple | None = None  # (p_est, v_est, p_true, v_true) at t_c
+        self._riding = False  # the ball is believed to ride on the face
+        self._has_ridden = False
+        self._ref = tuple(np.empty(3) for _ in range(3))  # the stage-2 reference's p, v, a
+        self._plan_t = 0.0
+        self._delta = (np.zeros(3), np.zeros(3))  # stage 1's smoothed end offset (p, v)
+        self._delta_target: tuple | None = None
+        self._blends: list[tuple[Catcher, float]] = []  # older plans' catchers, retarget times
+
+    @property
+    def last_result(self) -> PlanResult | None:
+        """The last plan's result, adopted or not (None before the first)."""
+        return self.plans[-1].result if self.plans else None
+
+    def see(self, t: float, q: np.ndarray, arm: ArmKinematics, p_ball_world: np.ndarray,
+            v_ball_world: np.ndarray, catcher: Catcher, touched: bool = False
+            ) -> tuple[np.ndarray, np.ndarray]:
+        """The ball the catcher believes in at ``t`` [s] (p [m], v [m/s], world), given the
+        true one (shown to the camera only) and whether the paddle felt the ball in the
+        last tick (``touched``); plans and retargets ``catcher`` (see the module
+        docstring)."""
+        sensed = self.sensor.observe(t, p_ball_world, v_ball_world)
+        if (self.at_intercept is None and self.plan is not None
+                and t >= self.plan.plan.t_c - 0.5 * self.system.physics.dt):
+            self.at_intercept = (sensed.p_world, sensed.v_world, np.array(p_ball_world),
+                                 np.array(v_ball_world))
+        frame = len(self.sensor.frames) > self._n_frames
+        self._n_frames = len(self.sensor.frames)
+        if catcher.phase not in IN_FLIGHT:
+            if self.contact_t is None:
+                self.contact_t = t
+            return self._on_face(t, sensed.p_world, sensed.v_world, arm, catcher, touched)
+        if frame and self.sensor.ready():
+            self._maybe_plan(t, q, sensed.p_world, sensed.v_world, catcher)
+            if self.plan is not None:
+                self._learn_offset(t, sensed.p_world, sensed.v_world)
+        self._offset_reference(t, catcher)
+        return sensed.p_world, sensed.v_world
+
+    # -- stage 1 follows the estimate ----------------------------------------------------
+
+    def _learn_offset(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
+        """The ball's predicted state at the plan's intercept less the plan's: what
+        stage 1's end must move by (target of the smoothed offset)."""
+        plan = self.plan.plan
+        if plan.t_c - t <= 0.0:
+            return
+        path = predict_flight_fast(BallState.at(p, v), plan.t_c - t, self.planner_system.physics)
+        self._delta_target = (path[-1, 0:3] - plan.p_ball, path[-1, 3:6] - plan.v_ball)
+
+    def _offset_reference(self, t: float, catcher: Catcher) -> None:
+        """Stage 1's reference moved by the smoothed offset (dp, dv) as
+        ``s(t) (dp + (t - t_c) dv)``, s a degree-7 smooth step from the plan's time to its
+        intercept: it starts at zero with zero rate, and reaches the intercept with the
+        position moved by dp and the velocity by dv. The offset follows its target with
+        the time constant ``replan.offset_tau_s`` (no step in the reference)."""
+        if self.plan is None or self._delta_target is None:
+            return
+        dt = self.system.physics.dt
+        a = min(1.0, dt / self.cfg.offset_tau_s)
+        dp, dv = self._delta
+        dp += a * (self._delta_target[0] - dp)
+        dv += a * (self._delta_target[1] - dv)
+        plan = self.plan.plan
+        t0 = self._plan_t
+        span = max(plan.t_c - t0, 1e-3)
+        s, ds = (float(x[0]) for x in smoothstep7(np.array([(t - t0) / span])))
+        ds /= span
+        shift = dp + (t - plan.t_c) * dv
+        catcher.intercept_offset = (s * shift, ds * shift + s * dv)
+
+    # -- plans -------------------------------------------------------------------------
+
+    def _moved(self, t: float, p: np.ndarray, v: np.ndarray) -> bool:
+        """Whether the ball's predicted state at the plan's intercept moved past the tolerances."""
+        plan = self.plan.plan
+        path = predict_flight_fast(BallState.at(p, v), plan.t_c - t, self.planner_system.physics)
+        dp = float(np.linalg.norm(path[-1, 0:3] - plan.p_ball))
+        dv = float(np.linalg.norm(path[-1, 3:6] - plan.v_ball))
+        return dp > self.cfg.tol_position_m or dv > self.cfg.tol_velocity_mps
+
+    def _maybe_plan(self, t, q, p, v, catcher: Catcher) -> None:
+        if self.plan is None:
+            why = "first" if not self.plans else "retry"
+        elif self.plan.plan.t_c - t < self.cfg.min_lead_s or (
+                catcher.phase != Phase.WAITING and not self.cfg.while_moving):
+            return  # too late: the last plan stands
+        elif self._moved(t, p, v):
+            why = "moved"
+        else:
+            return
+        ball = BallState.at(p, v)
+        if catcher.phase == Phase.WAITING:  # the arm is at rest where it started
+            q_now = None if np.array_equal(q, self.system.q_start) else q
+            result = plan_realtime(self.planner_system, ball, t, q_now,
+                                   face=None if self.plan is None else catcher.face)
+        else:
+            dq_now, ddq_now = catcher.arm_state
+            result = plan_realtime(self.planner_system, ball, t, q, dq_now=dq_now,
+                                   ddq_now=ddq_now, face=catcher.face)
+        adopted = result.plan is not None
+        self.plans.append(PlanRecord(t, result, adopted, why))
+        if not adopted:
+            return
+        self.plan = result
+        self._plan_t = t
+        self._delta = (np.zeros(3), np.zeros(3))
+        self._delta_target = None
+        targets = _targets(result)
+        if catcher.phase == Phase.WAITING:
+            catcher.targets = targets  # the phase moves on at its t_start
+        else:
+            if catcher.limiter is None:  # the ideal arm: blend from the old plan's command
+                self._blends.append((copy.deepcopy(catcher), t))
+            catcher.retarget(t, targets)
+
+    def tick(self, catcher: Catcher, t: float, q: np.ndarray, arm: ArmKinematics,
+             p: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The catcher's command at ``t`` (7,) [rad/s]. For ``blend_s`` after a retarget
+        of the moving ideal arm, the command blends from the old plan's to the new one's
+        along a degree-7 smooth step (the new stage-1 spline starts from the tip's
+        velocity and acceleration, but its face normal from rest, which alone would
+        jump the joint velocities); retargets within that time chain their blends, the
+        older plans' catchers ticking on until their weight is gone. (``panda``: its
+        limiter keeps the command continuous and within Franka's limits.)"""
+        dq = catcher.tick(t, q, arm, p, v)
+        if not self._blends:
+            return dq
+        weights = [float(smoothstep7(np.array([(t - t0) / self.cfg.blend_s]))[0][0])
+                   for _, t0 in self._blends]
+        done = [i for i, w in enumerate(weights) if w >= 1.0]
+        if done:  # everything before a finished blend no longer counts
+            self._blends = self._blends[done[-1] + 1:]
+            weights = weights[done[-1] + 1:]
+        if not self._blends or any(c.phase not in IN_FLIGHT for c, _ in self._blends):
+            self._blends = []
+            return dq
+        out = self._blends[0][0].tick(t, q, arm, p, v)
+        for j, w in enumerate(weights):
+            later = self._blends[j + 1][0].tick(t, q, arm, p, v) if j + 1 < len(self._blends) \
+                else dq
+            out = (1.0 - w) * out + w * later
+        for c, _ in self._blends:
+            c._dq_last = out
+        catcher._dq_last = out  # the arm's motion, for the next replan
+        return out
+
+    # -- contact -----------------------------------------------------------------------
+
+    def _on_face(self, t, p, v, arm: ArmKinematics, catcher: Catcher, touched: bool):
+        """The ball riding on the face (module docstring, 3), or the estimate."""
+        p_tip, n = arm.p_world_tip[0], arm.R_world_face[0, :, 2]
+        standoff = self.system.standoff
+        seen = not np.isnan(p[0])
+        if self._riding and self.sensor.frames:
+            z = self.sensor.frames[-1].measurement.p_world
+            if float((z - p_tip) @ n) - standoff > self.cfg.separation_m:
+                self._riding = False  # off the face: a new flight, a new estimate
+                self.sensor.filter.restart()
+                seen = False
+        if not self._riding and (touched or not seen):
+            self._riding = touched or self._has_ridden
+            self._has_ridden |= touched
+        if not self._riding and seen:
+            return p, v
+        if not self._riding and not self._has_ridden:  # never on the face, not seen
+            return p, v
+        return self._riding_ball(t, arm, catcher)
+
+    def _riding_ball(self, t: float, arm: ArmKinematics, catcher: Catcher):
+        """The ball on the face: the stage-2 reference across the face, the face itself
+        along its normal (where it holds the ball, moving as it moves)."""
+        br = catcher.targets.ball_ref
+        p_ref, v_ref, a_ref = self._ref
+        K.stop_into(t, br.t_c[0], br.slowdown[0], br.p_c[0], br.v_c[0], br.a_c[0], p_ref, v_ref,
+                    a_ref)
+        n = arm.R_world_face[0, :, 2]
+        p_face = arm.p_world_tip[0] + self.system.standoff * n
+        v_face = arm.J_world_tip[0, :3] @ catcher.arm_state[0]
+        p = p_ref + n * float((p_face - p_ref) @ n)
+        v = v_ref + n * float((v_face - v_ref) @ n)
+        return p, v
+
+
+def sensing_record(belief: SensedCatch, truth: list, rows: dict):
+    """The episode's :class:`~paddlecatch.episode.SensingRecord` of ``belief``, with the
+    true ball at each frame's arrival ``truth`` [(p, v)]."""
+    from paddlecatch.episode import SensingRecord
+
+    sensor = belief.sensor
+    frames = sensor.frames
+    n = sensor.filter.n
+    F = len(frames)
+
+    def stack(values, shape):
+        return np.array(values, dtype=float).reshape((len(values), *shape))
+
+    plans = [r.result.plan for r in belief.plans]
+    nan3 = [np.nan] * 3
+    at = belief.at_intercept
+    at_contact = (np.full((2, 2, 3), np.nan) if at is None
+                  else np.array([[at[0], at[1]], [at[2], at[3]]], dtype=float))
+    return SensingRecord(
+        frame_t=stack([f.t for f in frames], ()),
+        frame_t_capture=stack([f.measurement.t_capture for f in frames], ()),
+        frame_p=stack([f.measurement.p_world for f in frames], (3,)),
+        frame_accepted=np.array([f.accepted for f in frames], dtype=bool),
+        estimate=stack([f.x_now for f in frames], (n,)),
+        covariance=stack([f.P_now for f in frames], (n, n)),
+        true_p=stack([p for p, _ in truth[:F]], (3,)),
+        true_v=stack([v for _, v in truth[:F]], (3,)),
+        plan_t=stack([r.t for r in belief.plans], ()),
+        plan_adopted=np.array([r.adopted for r in belief.plans], dtype=bool),
+        plan_intercept_t=stack([p.t_c if p else np.nan for p in plans], ()),
+        plan_intercept_p=stack([p.p_ball if p else nan3 for p in plans], (3,)),
+        plan_intercept_v=stack([p.v_ball if p else nan3 for p in plans], (3,)),
+        plan_ms=stack([r.result.planning_ms for r in belief.plans], ()),
+        plan_why=tuple(r.why for r in belief.plans),
+        estimate_at_contact=at_contact,
+        camera=dataclasses.asdict(sensor.camera_cfg),
+        estimator=dataclasses.asdict(sensor.estimator_cfg),
+    )
+
+
+__all__ = ["PlanRecord", "SensedCatch", "planning_system", "sensing_record"]

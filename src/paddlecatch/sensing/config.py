@@ -1,0 +1,78 @@
+"""How the catcher senses the ball: the mode and, for the camera, its camera, its
+estimator and when it plans."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from paddlecatch.exceptions import ConfigError
+from paddlecatch.sensing.camera import CameraConfig
+from paddlecatch.sensing.estimator import EstimatorConfig
+
+
+@dataclass(frozen=True)
+class ReplanConfig:
+    """When the camera's catcher plans (the first plan: once the estimator is
+    ready, :meth:`~paddlecatch.sensing.estimator.BallFilter.ready`).
+
+    Attributes:
+        tol_position_m: a new plan when the ball's predicted position at the plan's
+            intercept time moves by more than this [m] ...
+        tol_velocity_mps: ... or its predicted velocity there by more than this [m/s]
+            (the paddle must meet the ball within the stickiness, 0.1 m/s).
+        min_lead_s: no new plan later than this before the planned intercept [s]
+            (the last one stands).
+        separation_m: once the paddle has felt the ball, it is believed to ride on the
+            face until a measurement shows it this far off it [m].
+        blend_s: after a retarget of the moving ideal arm, its command blends from the
+            old plan's to the new one's over this [s].
+        while_moving: new plans once the arm moves too (else only while it waits).
+        offset_tau_s: between plans stage 1's end follows the estimate's predicted
+            intercept, smoothed with this time constant [s].
+    """
+
+    tol_position_m: float = 0.004
+    tol_velocity_mps: float = 0.03
+    min_lead_s: float = 0.08
+    separation_m: float = 0.015
+    blend_s: float = 0.03
+    while_moving: bool = True
+    offset_tau_s: float = 0.015
+
+    def __post_init__(self) -> None:
+        checks = {"tol_position_m": (self.tol_position_m, 0.0, 1.0),
+                  "tol_velocity_mps": (self.tol_velocity_mps, 0.0, 10.0),
+                  "min_lead_s": (self.min_lead_s, 0.02, 1.0),
+                  "separation_m": (self.separation_m, 0.0, 0.5),
+                  "blend_s": (self.blend_s, 0.001, 0.2),
+                  "offset_tau_s": (self.offset_tau_s, 0.001, 1.0)}
+        for name, (value, low, high) in checks.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    math.isfinite(value) and low <= value <= high):
+                raise ConfigError(f"replan.{name}", f"got {value!r}", f"[{low}, {high}]")
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """The sensing of an episode.
+
+    Attributes:
+        mode: ``perfect`` (the true ball, at once: the default) or ``camera``.
+        camera: the simulated camera (``camera`` only).
+        estimator: the filter and the drag it assumes (``camera`` only).
+        replan: when the catcher plans (``camera`` only).
+    """
+
+    mode: str = "perfect"
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    replan: ReplanConfig = field(default_factory=ReplanConfig)
+
+    def __post_init__(self) -> None:
+        from paddlecatch.sensing import check_sensing
+
+        check_sensing(self.mode)
+
+
+__all__ = ["ReplanConfig", "SensingConfig"]
