@@ -101,3 +101,10 @@ def test_a_camera_episode_records_its_plans(camera_episode):
     adopted = r.plan_adopted
     assert np.all(np.isfinite(r.plan_intercept_t[adopted]))
     assert dataclasses.asdict(CameraConfig(seed=4)) == r.camera
+
+
+def test_simulate_takes_the_camera():
+    from paddlecatch import simulate
+
+    ep = simulate("drop-down", sensing="camera", duration_s=0.2)
+    assert ep.record.sensing is not None and len(ep.record.sensing.frame_t) >= 15

@@ -98,6 +98,34 @@ load them from the cache. Exit code 0 when a command completed, 2 on bad input
 (nothing written), 130 or 143 when interrupted by SIGINT or SIGTERM."""
 
 
+def _sensing_arguments(parser) -> None:
+    """--sensing, --camera-rate, --camera-latency, --camera-noise, --drag (run and eval)."""
+    parser.add_argument("--sensing", choices=("perfect", "camera"), default="perfect",
+                        help="how the catcher sees the ball: perfect (default: the true ball) "
+                             "or camera (a simulated camera and a Kalman filter)")
+    parser.add_argument("--camera-rate", type=_finite_float, default=None,
+                        help="camera frames per second [Hz] (default 100)")
+    parser.add_argument("--camera-latency", type=_finite_float, default=None,
+                        help="camera latency [s] (default 0.02)")
+    parser.add_argument("--camera-noise", type=_finite_float, default=None,
+                        help="camera position noise, standard deviation [m] (default 0.003)")
+    parser.add_argument("--drag", choices=("on", "off"), default=None,
+                        help="air drag on the world's ball (default: off with perfect "
+                             "sensing, on with the camera)")
+
+
+def _sensing(args, tables: dict | None = None):
+    """The run's SensingConfig and whether the world has drag, from the flags and a
+    scenario file's tables (the flags win)."""
+    from paddlecatch.sensing.config import sensing_config, world_drag
+
+    tables = tables or {}
+    seed = getattr(args, "seed", None) or 0
+    sensing = sensing_config(args.sensing, tables, args.camera_rate, args.camera_latency,
+                             args.camera_noise, seed)
+    return sensing, world_drag(args.sensing, args.drag, tables.get("physics"))
+
+
 def make_parser() -> argparse.ArgumentParser:
     from paddlecatch.compile_notice import package_version
 
@@ -122,6 +150,7 @@ def make_parser() -> argparse.ArgumentParser:
                      help="what to do once the ball is at rest (default hold)")
     run.add_argument("--robot", default="ideal", help=f"robot profile: {', '.join(robots)}")
     run.add_argument("--out", type=Path, help="output folder (default runs/<scenario>)")
+    _sensing_arguments(run)
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--no-replay", action="store_true", help="skip replay.html")
 
@@ -139,6 +168,7 @@ def make_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", type=Path, default=Path("runs/eval"), help="output folder")
     ev.add_argument("--crosscheck", action="store_true",
                     help="also replay every episode in MuJoCo and report the agreement")
+    _sensing_arguments(ev)
 
     cc = sub.add_parser("crosscheck", help="replay a run in MuJoCo and compare the outcomes")
     cc.add_argument("dir", type=Path, help="a run folder (episode.npz + summary.json)")
@@ -227,7 +257,9 @@ def cmd_run(args) -> int:
     from paddlecatch.report import format_summary
 
     spec = _resolve_scenario(args)
-    system = build_system(args.robot, args.slowdown, args.after, spec.overrides)
+    sensing, drag = _sensing(args, spec.overrides)
+    overrides = {**spec.overrides, "physics": {**spec.overrides.get("physics", {}), "drag": drag}}
+    system = build_system(args.robot, args.slowdown, args.after, overrides)
     scenario = spec.scenario
     default_name = scenario.name if scenario.seed is None else f"random-{scenario.seed}"
     out = args.out or Path("runs") / default_name
@@ -243,7 +275,7 @@ def cmd_run(args) -> int:
         warm_up += [get_scenario("random", seed, "gentle") for seed in (0, 1)]
         for warm in warm_up:
             plan_realtime(posed, warm.initial_state())
-        episode = run_episode(posed, scenario)
+        episode = run_episode(posed, scenario, sensing=sensing)
         compile_notice.mark_compiled()
         summary = summarize(episode)
         save_episode(episode, summary, stage.path)
@@ -334,6 +366,7 @@ def cmd_eval(args) -> int:
     from paddlecatch.output_folder import staged
 
     build_system(args.robot, args.slowdown)  # validate before starting workers
+    extra = _eval_sensing(args, evaluate)
     if args.crosscheck:
         from paddlecatch.mujoco_world import import_mujoco
 
@@ -346,7 +379,7 @@ def cmd_eval(args) -> int:
         compile_notice.announce()
         report = evaluate(args.n, args.seed, args.jobs, args.robot, args.slowdown,
                           progress=True, throws=args.throws, crosscheck=args.crosscheck,
-                          partial_on_interrupt=True)
+                          partial_on_interrupt=True, **extra)
         write_report(report, stage.path)
         stage.commit(interrupted_too=report.get("partial", False))
     path = args.out / REPORT_NAME
@@ -357,6 +390,23 @@ def cmd_eval(args) -> int:
               f"{report['n_requested']} throws in {path}", file=sys.stderr)
         return exit_code(KeyboardInterrupt(), received())
     return EXIT_OK
+
+
+def _eval_sensing(args, evaluate) -> dict:
+    """The sensing flags as ``evaluate``'s keywords (``sensing``, ``drag``), when it takes
+    them; {} for the defaults. ConfigError when they are asked for and it does not."""
+    import inspect
+
+    from paddlecatch.exceptions import ConfigError
+
+    sensing, drag = _sensing(args)
+    if "sensing" in inspect.signature(evaluate).parameters:
+        return {"sensing": sensing, "drag": drag}
+    if sensing.mode != "perfect" or drag or any(
+            x is not None for x in (args.camera_rate, args.camera_latency, args.camera_noise)):
+        raise ConfigError("--sensing", "eval's workers do not take the sensing flags yet",
+                          "paddlecatch run --sensing ..., or eval with perfect sensing, no drag")
+    return {}
 
 
 def cmd_crosscheck(args) -> int:

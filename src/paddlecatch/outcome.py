@@ -215,6 +215,37 @@ def summarize(ep: Episode) -> dict:
         "planner_counts": ep.plan.counts,
         "duration": float(ep.t[-1]),
         "limits": {kind: u.as_dict() for kind, u in usage.items()},
+        **({"sensing": sensing_summary(ep.sensing)} if ep.sensing is not None else {}),
+    }
+
+
+def sensing_summary(record) -> dict:
+    """``summary.json`` ``sensing`` of a camera episode
+    (:class:`~paddlecatch.episode.SensingRecord`): the number of plans, their median time, and the estimation error at the intercept
+    (the catcher's estimate against the true ball at the planned intercept's tick)."""
+    e = record.estimate_at_contact
+    err = None
+    if np.all(np.isfinite(e)):
+        err = {"p": float(np.linalg.norm(e[0, 0] - e[1, 0])),
+               "v": float(np.linalg.norm(e[0, 1] - e[1, 1]))}
+    return {
+        "mode": record.mode,
+        "plans": int(len(record.plan_t)),
+        "plans_adopted": int(np.sum(record.plan_adopted)),
+        "planning_ms_median": float(np.median(record.plan_ms)) if len(record.plan_ms) else None,
+        "first_plan_t": float(record.plan_t[0]) if len(record.plan_t) else None,
+        "frames": int(len(record.frame_t)),
+        "frames_gated": int(np.sum(~record.frame_accepted)),
+        "estimation_error_at_intercept": err,
+        "camera": record.camera,
+        "estimator": record.estimator,
+        "plan_list": [{"t": float(t), "adopted": bool(a), "why": w,
+                       "intercept_t": None if not np.isfinite(tc) else float(tc),
+                       "intercept_p": None if not np.isfinite(tc) else [float(x) for x in p],
+                       "planning_ms": float(ms)}
+                      for t, a, w, tc, p, ms in zip(record.plan_t, record.plan_adopted,
+                                                    record.plan_why, record.plan_intercept_t,
+                                                    record.plan_intercept_p, record.plan_ms)],
     }
 
 

@@ -29,7 +29,15 @@ def episode_arrays(ep: Episode) -> dict[str, np.ndarray]:
     data["intercept_tip"] = plan.p_tip.copy() if plan else np.full(3, np.nan)
     data["intercept_normal"] = plan.n_c.copy() if plan else np.full(3, np.nan)
     data["intercept_t"] = np.array(plan.t_c if plan else np.nan)
+    if ep.sensing is not None:  # camera sensing: its frames, estimates and plans
+        for name in SENSING_ARRAYS:
+            data[f"sensing_{name}"] = np.asarray(getattr(ep.sensing, name))
     return data
+
+
+SENSING_ARRAYS = ("frame_t", "frame_t_capture", "frame_p", "frame_accepted", "estimate",
+                  "covariance", "true_p", "true_v", "plan_t", "plan_adopted",
+                  "plan_intercept_t", "plan_intercept_p", "plan_intercept_v", "plan_ms")
 
 
 def _atomic_write(path: Path, write) -> None:

@@ -42,6 +42,17 @@ def format_summary(s: dict, out: Path | None = None) -> str:
         lines.append(f"rest        ball at rest from t = {s['rest_t']:.3f} s; arm stopped at "
                      f"t = {s['arm_stopped_t']:.3f} s")
     lines.append(f"planning    {s['planning_ms']:.1f} ms")
+    sensing = s.get("sensing")
+    if sensing:
+        err = sensing["estimation_error_at_intercept"]
+        err_text = ("" if err is None else
+                    f"; estimate at the intercept off by {err['p'] * 1e3:.1f} mm, "
+                    f"{err['v']:.3f} m/s")
+        first = sensing["first_plan_t"]
+        lines.append(f"sensing     camera: {sensing['frames']} frames ({sensing['frames_gated']} "
+                     f"gated), {sensing['plans']} plans ({sensing['plans_adopted']} adopted"
+                     + (f", the first at t = {first:.3f} s" if first is not None else "")
+                     + f"){err_text}")
     usage = "   ".join(f"{k} {v['ratio']:.2f}x ({v['joint'][-6:]})" for k, v in s["limits"].items())
     lines.append(f"limits      vs Franka: {usage}")
     if out is not None:

@@ -20,6 +20,13 @@ Example::
     [paddle]                         # optional
     restitution = 0.7
 
+    [camera]                         # optional: for --sensing camera
+    rate_hz = 100.0                  # [Hz]; also latency_s, noise_m, dropout, first_seen_s,
+    placement = [3.0, 0.0, 1.0]      #   noise_model ("axis" | "stereo"), placement [m]
+
+    [estimator]                      # optional: what the filter assumes
+    drag_coefficient = 0.507         # C_d [-]; also drag, estimate_drag
+
     [arm]                            # optional: where the arm starts
     start_pose = "paddle-up"         # ready (default) | paddle-up
     # q_start = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # or explicit joints [rad]
@@ -65,6 +72,20 @@ OPTIONAL_TABLES: dict[str, dict[str, tuple[type, float | None, float | None]]] =
     "paddle": {
         "restitution": (float, 0.0, 1.0),
         "friction": (float, 0.0, 2.0),
+    },
+    "camera": {  # the camera of --sensing camera (paddlecatch.sensing.camera)
+        "rate_hz": (float, 1.0, 1000.0),
+        "latency_s": (float, 0.0, 0.2),
+        "noise_m": (float, 0.0, 0.1),
+        "dropout": (float, 0.0, 0.9),
+        "first_seen_s": (float, 0.0, 5.0),
+        "noise_model": (str, None, None),
+        "placement": (list, -50.0, 50.0),
+    },
+    "estimator": {  # the filter's assumptions (paddlecatch.sensing.estimator)
+        "drag": (bool, None, None),
+        "drag_coefficient": (float, 0.0, 2.0),
+        "estimate_drag": (bool, None, None),
     },
 }
 TOP_KEYS = ("name", "description", "ball", "arm", *OPTIONAL_TABLES)
@@ -187,6 +208,13 @@ def _option(table_name: str, key: str, value):
         if not isinstance(value, str):
             raise ScenarioError(name, f"got {value!r}", "a string")
         return value
+    if kind is list:  # a position [m]
+        valid = f"three finite numbers [m], each in [{low}, {high}]"
+        if not isinstance(value, list) or len(value) != 3 or any(
+                isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+                or not low <= x <= high for x in value):
+            raise ScenarioError(name, f"got {value!r}", valid)
+        return [float(x) for x in value]
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ScenarioError(name, f"got {value!r}", f"a number in [{low}, {high}]")
     if not low <= value <= high:

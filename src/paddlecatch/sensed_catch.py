@@ -25,7 +25,8 @@ Per 1 ms tick, before the catcher's tick, :meth:`SensedCatch.see`:
    stage-2 reference across the face and the face itself along its normal (the
    filter's free flight is wrong on the paddle, and the camera's millimetres
    would push the face into the ball); until a measurement shows it
-   more than ``replan.separation_m`` off the face (a bounce): then the filter
+   more than ``replan.separation_m`` off the face as it was at the frame's
+   instant (a bounce): then the filter
    starts again from the next frames, and the catcher rides on the paddle's
    belief until it has.
 
@@ -57,6 +58,7 @@ from paddlecatch.sensing import make_sensor
 from paddlecatch.sensing.config import SensingConfig
 
 IN_FLIGHT = (Phase.WAITING, Phase.INTERCEPT)
+FACE_HISTORY = 250  # ticks of the face's poses kept (longer than any camera latency)
 
 
 @by_identity
@@ -117,6 +119,7 @@ class SensedCatch:
         self.at_intercept: tuple | None = None  # (p_est, v_est, p_true, v_true) at t_c
         self._riding = False  # the ball is believed to ride on the face
         self._has_ridden = False
+        self._faces: dict[int, tuple] = {}  # tick -> the face's centre and normal then
         self._ref = tuple(np.empty(3) for _ in range(3))  # the stage-2 reference's p, v, a
         self._plan_t = 0.0
         self._delta = (np.zeros(3), np.zeros(3))  # stage 1's smoothed end offset (p, v)
@@ -268,9 +271,15 @@ class SensedCatch:
         p_tip, n = arm.p_world_tip[0], arm.R_world_face[0, :, 2]
         standoff = self.system.standoff
         seen = not np.isnan(p[0])
+        k = int(round(t / self.system.physics.dt))
+        self._faces[k] = (p_tip.copy(), n.copy())
+        self._faces.pop(k - FACE_HISTORY, None)
         if self._riding and self.sensor.frames:
-            z = self.sensor.frames[-1].measurement.p_world
-            if float((z - p_tip) @ n) - standoff > self.cfg.separation_m:
+            m = self.sensor.frames[-1].measurement
+            # the face where it was when the frame was taken (the frame is latency old)
+            p_then, n_then = self._faces.get(int(round(m.t_capture / self.system.physics.dt)),
+                                             (p_tip, n))
+            if float((m.p_world - p_then) @ n_then) - standoff > self.cfg.separation_m:
                 self._riding = False  # off the face: a new flight, a new estimate
                 self.sensor.filter.restart()
                 seen = False

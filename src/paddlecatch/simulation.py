@@ -197,11 +197,13 @@ def simulate(scenario="drop-down", *, robot: str = "ideal", sensing: str = "perf
     groups = {g: dict(v) for g, v in file_groups.items()}
     for g, values in split_overrides(overrides).items():
         groups.setdefault(g, {}).update(values)
+    tables = {g: groups.pop(g) for g in ("camera", "estimator") if g in groups}
     system = system_for(robot, groups)
     if controller is None:
-        from paddlecatch.sensing.config import SensingConfig
+        from paddlecatch.sensing.config import sensing_config
 
-        return Episode(run_episode(system, scene, duration, sensing=SensingConfig(sensing)))
+        return Episode(run_episode(system, scene, duration,
+                                   sensing=sensing_config(sensing, tables, seed=seed or 0)))
     driven = EpisodeController(controller, system, sensing)
     record = run_episode(system, scene, duration, controller=driven)
     if not driven.reports_stop:  # when the arm stopped, read from its commands

@@ -75,4 +75,39 @@ class SensingConfig:
         check_sensing(self.mode)
 
 
-__all__ = ["ReplanConfig", "SensingConfig"]
+def sensing_config(mode: str = "perfect", tables: dict | None = None,
+                   rate_hz: float | None = None, latency_s: float | None = None,
+                   noise_m: float | None = None, seed: int = 0) -> SensingConfig:
+    """The :class:`SensingConfig` of ``mode`` from a scenario file's ``[camera]`` and
+    ``[estimator]`` tables (``tables``: {"camera": {...}, "estimator": {...}}) and the
+    command line's values, which win (None: not given). ``seed``: the camera's.
+
+    Raises:
+        ConfigError: naming the field and its valid range.
+    """
+    tables = tables or {}
+    camera = dict(tables.get("camera", {}))
+    camera.setdefault("seed", seed)
+    for key, value in (("rate_hz", rate_hz), ("latency_s", latency_s), ("noise_m", noise_m)):
+        if value is not None:
+            camera[key] = value
+    if "placement" in camera:
+        camera["placement"] = tuple(camera["placement"])
+    return SensingConfig(mode, camera=CameraConfig(**camera),
+                         estimator=EstimatorConfig(**tables.get("estimator", {})))
+
+
+def world_drag(mode: str, drag: str | None, physics_table: dict | None = None) -> bool:
+    """Whether the world's ball feels drag: ``drag`` (``on`` / ``off``) when given, else
+    the scenario file's ``[physics] drag``, else on with the camera and off with perfect
+    sensing (today's episodes)."""
+    if drag is not None:
+        if drag not in ("on", "off"):
+            raise ConfigError("drag", f"got {drag!r}", "on, off")
+        return drag == "on"
+    if physics_table and "drag" in physics_table:
+        return bool(physics_table["drag"])
+    return mode == "camera"
+
+
+__all__ = ["ReplanConfig", "SensingConfig", "sensing_config", "world_drag"]
