@@ -121,9 +121,10 @@ def _sensing(args, tables: dict | None = None):
 
     tables = tables or {}
     seed = getattr(args, "seed", None) or 0
+    drag = world_drag(args.sensing, args.drag, tables.get("physics"))
     sensing = sensing_config(args.sensing, tables, args.camera_rate, args.camera_latency,
-                             args.camera_noise, seed)
-    return sensing, world_drag(args.sensing, args.drag, tables.get("physics"))
+                             args.camera_noise, seed, drag)
+    return sensing, drag
 
 
 def make_parser() -> argparse.ArgumentParser:

@@ -202,8 +202,8 @@ def simulate(scenario="drop-down", *, robot: str = "ideal", sensing: str = "perf
     if controller is None:
         from paddlecatch.sensing.config import sensing_config
 
-        return Episode(run_episode(system, scene, duration,
-                                   sensing=sensing_config(sensing, tables, seed=seed or 0)))
+        cfg = sensing_config(sensing, tables, seed=seed or 0, world_drag=system.physics.drag)
+        return Episode(run_episode(system, scene, duration, sensing=cfg))
     driven = EpisodeController(controller, system, sensing)
     record = run_episode(system, scene, duration, controller=driven)
     if not driven.reports_stop:  # when the arm stopped, read from its commands

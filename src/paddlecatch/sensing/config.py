@@ -77,10 +77,13 @@ class SensingConfig:
 
 def sensing_config(mode: str = "perfect", tables: dict | None = None,
                    rate_hz: float | None = None, latency_s: float | None = None,
-                   noise_m: float | None = None, seed: int = 0) -> SensingConfig:
+                   noise_m: float | None = None, seed: int = 0,
+                   world_drag: bool | None = None) -> SensingConfig:
     """The :class:`SensingConfig` of ``mode`` from a scenario file's ``[camera]`` and
     ``[estimator]`` tables (``tables``: {"camera": {...}, "estimator": {...}}) and the
-    command line's values, which win (None: not given). ``seed``: the camera's.
+    command line's values, which win (None: not given). ``seed``: the camera's;
+    ``world_drag``: whether the world has drag - the estimator assumes the same unless
+    its table says otherwise (its coefficient: the table's, or C_d 0.507).
 
     Raises:
         ConfigError: naming the field and its valid range.
@@ -93,8 +96,11 @@ def sensing_config(mode: str = "perfect", tables: dict | None = None,
             camera[key] = value
     if "placement" in camera:
         camera["placement"] = tuple(camera["placement"])
+    estimator = dict(tables.get("estimator", {}))
+    if world_drag is not None:
+        estimator.setdefault("drag", world_drag)
     return SensingConfig(mode, camera=CameraConfig(**camera),
-                         estimator=EstimatorConfig(**tables.get("estimator", {})))
+                         estimator=EstimatorConfig(**estimator))
 
 
 def world_drag(mode: str, drag: str | None, physics_table: dict | None = None) -> bool:
