@@ -171,7 +171,7 @@ def simulate(scenario="drop-down", *, robot: str = "ideal", sensing: str = "perf
             path of a TOML scenario file (its tables apply; ``overrides`` win).
         robot: profile, ``ideal`` or ``panda`` (Franka's limits enforced).
         sensing: how the controller sees the ball (:mod:`paddlecatch.sensing`):
-            ``perfect``.
+            ``perfect`` or ``camera`` (the default camera and estimator).
         seed: the random throw's seed (``random`` only; default 0).
         throws: the random throw's family, ``human`` (default), ``gentle`` or ``toss``.
         controller: None for the built-in planner and catcher, or a
@@ -197,9 +197,13 @@ def simulate(scenario="drop-down", *, robot: str = "ideal", sensing: str = "perf
     groups = {g: dict(v) for g, v in file_groups.items()}
     for g, values in split_overrides(overrides).items():
         groups.setdefault(g, {}).update(values)
+    tables = {g: groups.pop(g) for g in ("camera", "estimator") if g in groups}
     system = system_for(robot, groups)
     if controller is None:
-        return Episode(run_episode(system, scene, duration))
+        from paddlecatch.sensing.config import sensing_config
+
+        cfg = sensing_config(sensing, tables, seed=seed or 0, world_drag=system.physics.drag)
+        return Episode(run_episode(system, scene, duration, sensing=cfg))
     driven = EpisodeController(controller, system, sensing)
     record = run_episode(system, scene, duration, controller=driven)
     if not driven.reports_stop:  # when the arm stopped, read from its commands
