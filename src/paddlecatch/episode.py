@@ -205,13 +205,6 @@ def _duration(system: CatchSystem, plan: PlanResult) -> float:
     return p.t_c + p.slowdown + ctrl.level_timeout + ctrl.stop_duration + ctrl.record_after_stop + 0.6
 
 
-def _targets(plan: PlanResult) -> CatchTargets | None:
-    if plan.plan is None:
-        return None
-    p = plan.plan
-    return CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref, p.match)
-
-
 def with_start_pose(system: CatchSystem, scenario: Scenario) -> CatchSystem:
     """``system`` with the arm starting where ``scenario`` says (unchanged if it does not).
 
@@ -282,7 +275,7 @@ def run_episode(system: CatchSystem, scenario: Scenario, max_duration: float | N
     max_replans = system.planner.max_replans if system.profile.recover_bounces else 0
     catcher = Catcher(
         system.controller, physics, system.q_start, system.length_scale, system.standoff,
-        system.planner.workspace_radius, _targets(plan),
+        system.planner.workspace_radius, CatchTargets.of(plan.plan),
         limiter=JointLimiter(system.profile.limits, dt) if system.profile.enforce_limits else None,
         paddle_radius=system.robot.paddle.radius, replan_enabled=max_replans > 0,
         q_range=np.stack([system.profile.limits.q_min, system.profile.limits.q_max]),
@@ -351,7 +344,7 @@ def _run(system: CatchSystem, scenario: Scenario, ball, plan: PlanResult, catche
                                     seen, t, q, dq_now=dq_now, ddq_now=ddq_now,
                                     face=catcher.face)
                 replans.append((t, new))
-                catcher.retarget(t, _targets(new))
+                catcher.retarget(t, CatchTargets.of(new.plan))
                 if max_duration is None:  # t_c is absolute: the duration is an end time
                     t_end = _duration(system, new) if new.plan else t + 1.0
                     steps = min(max(steps, int(round(t_end / dt))), capacity)

@@ -34,14 +34,6 @@ from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
 
 
-def catch_targets(result: PlanResult) -> CatchTargets | None:
-    """What the catcher follows for a plan (None: no plan, the arm waits)."""
-    p = result.plan
-    if p is None:
-        return None
-    return CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref, p.match)
-
-
 class _DesiredCommand:
     """The catcher's limiter, remembering the desired command it was last given."""
 
@@ -104,7 +96,7 @@ class PlannerController:
             self._desired = _DesiredCommand(JointLimiter(limits, physics.dt))
         self.catcher = Catcher(  # as run_episode builds it
             system.controller, physics, system.q_start, system.length_scale, system.standoff,
-            system.planner.workspace_radius, catch_targets(self.plan), limiter=self._desired,
+            system.planner.workspace_radius, CatchTargets.of(self.plan.plan), limiter=self._desired,
             paddle_radius=system.robot.paddle.radius, replan_enabled=self._max_replans > 0,
             q_range=np.stack([limits.q_min, limits.q_max]),
             max_speed=system.planner.max_speed_ratio * limits.dq_max,
@@ -121,7 +113,7 @@ class PlannerController:
             new = plan_realtime(self.system, BallState.at(p_ball, v_ball), t, q, dq_now=dq_now,
                                 ddq_now=ddq_now, face=catcher.face)
             self.replans.append((t, new))
-            catcher.retarget(t, catch_targets(new))
+            catcher.retarget(t, CatchTargets.of(new.plan))
         else:
             catcher.needs_replan = False
             catcher.replan_enabled = False
@@ -140,4 +132,4 @@ class PlannerController:
         return dq if self._desired is None else self._desired.desired
 
 
-__all__ = ["PlannerController", "catch_targets"]
+__all__ = ["PlannerController"]

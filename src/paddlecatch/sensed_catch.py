@@ -86,13 +86,6 @@ class PlanRecord(NamedTuple):
     why: str
 
 
-def _targets(result: PlanResult) -> CatchTargets | None:
-    p = result.plan
-    if p is None:
-        return None
-    return CatchTargets(p.t_start, p.t_c, p.face, p.spline, p.ball_ref, p.match)
-
-
 class SensedCatch:
     """The camera, its estimate and the plans of one episode (stateful).
 
@@ -225,7 +218,7 @@ class SensedCatch:
         self._plan_t = t
         self._delta = (np.zeros(3), np.zeros(3))
         self._delta_target = None
-        targets = _targets(result)
+        targets = CatchTargets.of(result.plan)
         if catcher.phase == Phase.WAITING:
             catcher.targets = targets  # the phase moves on at its t_start
         else:

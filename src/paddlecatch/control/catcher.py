@@ -72,6 +72,14 @@ class CatchTargets:
     ball_ref: BallStopReference
     match: float = 1.0
 
+    @classmethod
+    def of(cls, plan) -> CatchTargets | None:
+        """The targets of a planner's :class:`~paddlecatch.planning.intercept.InterceptPlan`
+        (None: no plan, the arm waits)."""
+        if plan is None:
+            return None
+        return cls(plan.t_start, plan.t_c, plan.face, plan.spline, plan.ball_ref, plan.match)
+
     @property
     def t_rest(self) -> float:
         """End of the slowdown [s]."""
