@@ -10,7 +10,7 @@ Everything is measured in the same run on this machine:
    unrolled whole, compiled) - median and p95, their ratio, and whether they
    choose the same intercept (same candidate time within 2 ms, or a condition
    number within 2 %); a random throw counts at the faster of two passes
-   (:func:`planning_rows`);
+   (:func:`planning_rows`); the ``all plans`` row pools every plan of the table;
 2. the numpy reference: the batched exhaustive planner against the
    per-candidate Python loop (skipped with ``--quick``: it takes minutes);
 3. one controller tick (stage 1 or 2) and a whole episode (plan + 1.5 s
@@ -96,9 +96,13 @@ def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
     for _ in range(repeats):
         for name, system, ball in named:
             full[name].append(timed(plan_intercept, system, ball, rollout_fn=fast_rollout))
+    pooled_fast, pooled_full, pooled_agree = [], [], []
     for name, _, _ in named:
         rows.append(_row(name, [f[0] for f in fast[name]], [f[0] for f in full[name]],
                          [agrees(full[name][0][1], fast[name][0][1])]))
+        pooled_fast.extend(f[0] for f in fast[name])
+        pooled_full.extend(f[0] for f in full[name])
+        pooled_agree.extend([agrees(full[name][0][1], fast[name][0][1])] * len(fast[name]))
     for throws in ("human", "gentle", "toss"):
         scs = [get_scenario("random", seed, throws) for seed in range(n_random)]
         systems = [with_start_pose(base, sc) for sc in scs]
@@ -112,6 +116,11 @@ def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
         agree = [agrees(e[1], f[1]) for e, f in zip(full, fast)]
         if n_random:
             rows.append(_row(f"{throws} x{n_random}", fast_ms, full_ms, agree))
+            pooled_fast.extend(fast_ms)
+            pooled_full.extend(full_ms)
+            pooled_agree.extend(agree)
+    # every plan above pooled: what a controller planning these throws sees
+    rows.append(_row("all plans", pooled_fast, pooled_full, pooled_agree))
     return rows
 
 
@@ -149,6 +158,8 @@ def load_rows(base, loads, repeats: int, n_random: int) -> list[dict]:
                 for proc in procs:
                     proc.kill()
                     proc.wait()
+            # every plan above pooled: what a controller planning these throws sees
+            times["all plans"] = np.concatenate([np.asarray(v, float) for v in times.values()])
             out.append({"load": n, "priority": priority,
                         "rows": {k: stats(v) for k, v in times.items()}})
     return out

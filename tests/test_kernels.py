@@ -24,8 +24,9 @@ from paddlecatch.planning.candidates import (
     references,
     stop_path_ok,
 )
-from paddlecatch.planning.fast_rollout import fast_rollout
-from paddlecatch.planning.rollout import rollout
+from paddlecatch.planning.fast_rollout import fast_rollout, join_stages
+from paddlecatch.planning.rollout import RolloutResult, rollout
+from paddlecatch.planning.screen import screen_system
 
 RNG = np.random.default_rng(9)
 
@@ -120,6 +121,41 @@ def test_compiled_rollout_matches_numpy_rollout(system, name):
     stage1 = fast_rollout(system, system.q_start, 0.0, cands.face, spline, ball_ref, stage1_only=True)
     for field in ("contact_position_error", "contact_velocity_error", "q_contact", "J_task_contact"):
         assert np.allclose(getattr(stage1, field), getattr(ref, field), atol=1e-9), field
+
+
+@pytest.mark.parametrize("robot, name, screen", [("ideal", "drop-down", False),
+                                                  ("ideal", "side", True),
+                                                  ("panda", "gentle-toss", True)])
+def test_stage2_resumed_from_stage1_is_the_whole_rollout(system, panda_system, robot, name,
+                                                         screen):
+    """A stage-1 rollout's end state, resumed for stage 2 and joined, gives the whole
+    rollout's records (stopped at a body check as the whole one is)."""
+    base = system if robot == "ideal" else panda_system
+    sy = screen_system(base) if screen else base
+    cands, path = _candidates(base, name, with_path=True)
+    tip = base.robot.tip_pose(base.q_start)
+    spline, ball_ref = references(base, cands, 0.0, tip.p_world_tip, tip.n_world,
+                                  match=1.0 if robot == "ideal" else 0.3)
+    kw = dict(ball_path=path, path_t0=0.0, path_dt=base.physics.dt, stop_at_collision=True)
+    stage1, state = fast_rollout(sy, base.q_start, 0.0, cands.face, spline, ball_ref,
+                                 stage1_only=True, with_state=True, **kw)
+    rows = np.flatnonzero(np.isfinite(stage1.contact_position_error))  # not stopped at a limit
+    assert len(rows) >= 5
+    rows = rows[np.linspace(0, len(rows) - 1, min(len(rows), 24)).astype(int)]
+    whole = fast_rollout(sy, base.q_start, 0.0, cands.face, spline, ball_ref, rows=rows, **kw)
+    stage2 = fast_rollout(sy, base.q_start, 0.0, cands.face, spline, ball_ref, rows=rows,
+                          resume=state.take(rows), **kw)
+    joined = join_stages(RolloutResult(*(x[rows] for x in stage1)), stage2)
+    assert not np.array_equal(stage2.max_joint_speed, whole.max_joint_speed) or \
+        not np.array_equal(stage2.min_ball_clearance, whole.min_ball_clearance)  # stage 2 alone differs
+    stopped = ~np.isfinite(whole.contact_position_error)  # at a limit: rejected, no contact state
+    assert np.array_equal(stopped, ~np.isfinite(joined.contact_position_error))
+    for field, a, b in zip(whole._fields, whole, joined):
+        if field in ("q_contact", "J_task_contact"):
+            a, b = a[~stopped], b[~stopped]
+        assert np.array_equal(np.isfinite(a), np.isfinite(b)), field
+        fin = np.isfinite(a)
+        assert np.allclose(a[fin], b[fin], atol=1e-9, rtol=0), field
 
 
 @pytest.mark.parametrize("cfg", [PhysicsConfig(), PhysicsConfig(drag=True)])

@@ -234,3 +234,35 @@ def test_infeasible_words_come_after_the_decision_and_name_the_limit(panda_syste
             assert words.startswith("infeasible within Franka's limits")
             assert "velocity limit" in words and "m/s" in words
     assert found >= 1
+
+
+def test_feasibility_map_sets_aside_only_intercepts_that_fail(system):
+    """The report's drop: the best-conditioned intercepts fold the forearm onto the base
+    in stage 2, so the planner maps where whole motions pass from the coarse level and
+    sets aside the candidates between coarse ones that fail. Every candidate it set
+    aside fails the exact whole rollout, and the plan is the exhaustive search's."""
+    import paddlecatch.planning.realtime as rt
+    from paddlecatch.planning.intercept import passes
+
+    sc = NAMED_SCENARIOS["drop-down"]
+    sy, ball = with_start_pose(system, sc), sc.initial_state()
+    searches = []
+    original = rt._Search.map_feasibility
+
+    def spy(self, *args):
+        searches.append(self)
+        return original(self, *args)
+
+    rt._Search.map_feasibility = spy
+    try:
+        fast = plan_realtime(sy, ball)
+    finally:
+        rt._Search.map_feasibility = original
+    assert len(searches) == 1  # the map was made
+    search = searches[0]
+    aside = np.flatnonzero(search.presumed_out)
+    assert len(aside) >= 10
+    exact = fast_rollout(sy, sy.q_start, 0.0, search.cands.face, search.spline, search.ball_ref,
+                         rows=aside, ball_path=fast.path, path_t0=0.0, path_dt=sy.physics.dt)
+    assert not passes(sy, exact).any()
+    assert agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast)

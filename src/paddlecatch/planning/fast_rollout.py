@@ -20,6 +20,8 @@ changing any result that is computed:
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -32,6 +34,23 @@ from paddlecatch.robot import collision_kernels as CK
 
 _NO_PATH = np.zeros((0, 3))
 _NO_JOINT_MOTION = np.zeros((1, 0, 7))
+_NO_STATE = np.zeros((0, 7))
+
+
+class ContactState(NamedTuple):
+    """Where rollouts stand at the start of their intercept tick, row by row: the
+    configuration ``q`` [rad] and the last command's joint velocity ``dq`` [rad/s]
+    and acceleration ``ddq`` [rad/s^2] (the finite differences the limits are
+    measured by), each (B, 7). A stage-2 rollout resumed from it
+    (``fast_rollout(..., resume=state)``) continues the same closed loop."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+    def take(self, index) -> ContactState:
+        """The rows ``index`` (an index array or mask)."""
+        return ContactState(self.q[index], self.dq[index], self.ddq[index])
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
@@ -40,6 +59,7 @@ def _rollouts(
     hold_time, disc_radius, stage1_only, skip_wait, follow, follow_for, abort_lim, d_joint, dq_init,
     ddq_init, q_range, body, ball_path, path_t0, path_dt, stride, clear_lim,
     t0, t_c, coeffs, n0, axis, angle, face, slowdown, p_c, v_c, a_c, n_c, rows, joint_dq,
+    resume, q_res, dq_res, ddq_res,
 ):
     Rp, pp, R7, p7 = kin
     k_p, k_n, k_0, mu, zone = gains
@@ -61,6 +81,7 @@ def _rollouts(
     min_self, min_height, min_ball = np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf)
     min_arm = np.full(B, np.inf)
     turn = np.zeros(B)
+    dq_c, ddq_c = np.zeros((B, 7)), np.zeros((B, 7))
     (frame_c, a_loc_c, b_loc_c, R7d_c, p7d_c, rad_c, pairs_c, arm_pairs_c, ground_c, disc_r,
      disc_h, r_ball) = body
     C = rad_c.shape[0]
@@ -99,6 +120,10 @@ def _rollouts(
         row_pos, row_nrm, row_low, row_nse, row_margin = 0.0, 0.0, np.inf, 0.0, np.inf
         row_dq, row_acc, row_jrk = np.zeros(7), np.zeros(7), np.zeros(7)
         dq_prev, acc_prev = dq_init.copy(), ddq_init.copy()
+        if resume:  # stage 2 only, from the state a stage-1 rollout reached at the intercept
+            q[:] = q_res[b]
+            dq_prev[:] = dq_res[b]
+            acc_prev[:] = ddq_res[b]
         n_prev = n_c[i].copy()
         p_prev = np.zeros(3)
         v_cmd_prev = np.zeros(3)
@@ -109,9 +134,11 @@ def _rollouts(
         tail = min(slowdown[i], follow_for) if follow else slowdown[i] + hold_time
         k_end = k_contact if stage1_only else k_contact + int(np.rint(tail / dt))
         k_begin = max(0, int(np.floor((t0[i] - t_start) / dt)) - 1) if skip_wait else 0
+        if resume:
+            k_begin = k_contact
         K.spline_at_into(t_c[i], t0[i], t_c[i], coeffs[i], n0[i], axis[i], angle[i],
                          p_d, v_spline_c, n_d, w_d)
-        if M > 0 and k_begin > 0:  # the ball's path past the arm waiting at q0
+        if M > 0 and k_begin > 0 and not resume:  # the ball's path past the arm waiting at q0
             CK.capsules_into(q, Rp_, pp_, frame_, a_loc, b_loc, R7d, p7d, R_joint, p_joint,
                              a_w, b_w, R_disc, p_disc)
             row_self = CK.self_collision_clearance_capped(a_w, b_w, rad_, pairs_, p_disc, R_disc,
@@ -128,6 +155,9 @@ def _rollouts(
                                - r_ball)
         for k in range(k_begin, k_end + 1):
             t = t_start + k * dt
+            if k == k_contact:  # the state a resumed stage 2 starts from
+                dq_c[b] = dq_prev
+                ddq_c[b] = acc_prev
             K.fk_into(q, Rp_, pp_, R7_, p7_, face_i, work, p_tip, R_face, J)
             if k % stride == 0 or k == k_contact:
                 CK.capsules_into(q, Rp_, pp_, frame_, a_loc, b_loc, R7d, p7d, R_joint, p_joint,
@@ -229,7 +259,7 @@ def _rollouts(
         turn[b] = row_turn
         max_dq[b], max_acc[b], max_jrk[b] = row_dq, row_acc, row_jrk
     return (max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc,
-            max_jrk, min_margin, min_self, min_arm, min_height, min_ball, turn)
+            max_jrk, min_margin, min_self, min_arm, min_height, min_ball, turn, dq_c, ddq_c)
 
 
 def _abort_limits(system: CatchSystem) -> np.ndarray:
@@ -297,7 +327,9 @@ def fast_rollout(
     path_dt: float = 1e-3,
     stop_at_collision: bool = False,
     joint_dq: np.ndarray | None = None,
-) -> RolloutResult:
+    resume: ContactState | None = None,
+    with_state: bool = False,
+):
     """:func:`paddlecatch.planning.rollout.rollout` in numba (same signature and result).
 
     ``dq0``, ``ddq0`` (7,): the arm's joint velocity [rad/s] and acceleration
@@ -321,6 +353,11 @@ def fast_rollout(
     :mod:`paddlecatch.planning.joint_motion`) in place of the tracked spline, up to
     its intercept; the spline then only gives the planned contact velocity, and the
     tracking errors are stage 2's.
+    ``resume``: unroll stage 2 only, row b from ``resume`` row b (the
+    :class:`ContactState` a ``stage1_only`` rollout of the same system and rows
+    reached); its records are stage 2's alone (the contact tick's included), and
+    :func:`join_stages` joins them with stage 1's into the whole rollout's.
+    ``with_state``: return ``(result, ContactState)`` instead of the result.
     """
     kin, q_rest, length_scale, gains, dt, g_world, standoff, ball_gains, hold, radius, abort, \
         d_joint, q_range, body, stride = _constants(system)
@@ -344,5 +381,43 @@ def fast_rollout(
             ball_ref.slowdown, ball_ref.p_c, ball_ref.v_c, ball_ref.a_c, ball_ref.n_c)),
         np.arange(len(spline.t_c)) if rows is None else np.ascontiguousarray(rows, dtype=np.int64),
         joint_dq,
+        resume is not None,
+        *((_NO_STATE,) * 3 if resume is None
+          else (np.ascontiguousarray(x, dtype=float) for x in resume)),
     )
-    return RolloutResult(*out)
+    result = RolloutResult(*out[:-2])
+    if with_state:
+        return result, ContactState(result.q_contact, out[-2], out[-1])
+    return result
+
+
+_STAGE1_ONLY_FIELDS = ("contact_position_error", "contact_velocity_error", "contact_normal_error",
+                       "q_contact", "J_task_contact")
+_STAGE2_ONLY_FIELDS = ("max_normal_speed_error", "turning_deceleration")
+_LOWEST_FIELDS = ("min_disc_height", "min_joint_margin", "min_self_clearance",
+                  "min_arm_clearance", "min_robot_height", "min_ball_clearance")
+
+
+def join_stages(stage1: RolloutResult, stage2: RolloutResult) -> RolloutResult:
+    """The whole rollout's records from a ``stage1_only`` rollout and the stage 2
+    resumed from its :class:`ContactState` (same rows): the contact records are
+    stage 1's, the stopping records stage 2's, the peaks the larger and the
+    clearances the smaller of the two (``tests/test_kernels.py`` checks this
+    against the whole rollout). A row stage 2 stopped at a limit is rejected as
+    the whole rollout's (infinite contact errors; its contact configuration is
+    stage 1's)."""
+    joined = {}
+    # a stage 2 stopped past the limits marks its row as the whole rollout does
+    aborted = ~np.isfinite(stage2.contact_position_error)
+    for name, a, b in zip(RolloutResult._fields, stage1, stage2):
+        if name in _STAGE1_ONLY_FIELDS[:3]:
+            joined[name] = np.where(aborted, np.inf, a)
+        elif name in _STAGE1_ONLY_FIELDS:
+            joined[name] = a
+        elif name in _STAGE2_ONLY_FIELDS:
+            joined[name] = b
+        elif name in _LOWEST_FIELDS:
+            joined[name] = np.minimum(a, b)
+        else:
+            joined[name] = np.maximum(a, b)
+    return RolloutResult(**joined)

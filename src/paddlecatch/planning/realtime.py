@@ -14,15 +14,21 @@ fewer ticks:
    (12th, 3rd for many), then for every candidate near the 3 best;
 4. **verification**: whole 1 ms rollouts of the screened candidates in order of
    condition number, two at a time (one per core), until one passes every check;
-   the plan carries that rollout's own condition number. After two failures the
-   rest are first screened whole (stage 1 and 2 at 5 ms), in the same order, a
-   chunk at a time, only as far as the next ones to verify;
+   the plan carries that rollout's own condition number. Each is first screened
+   whole (stage 2 at 5 ms, resumed from its stage-1 screen's end state:
+   :class:`paddlecatch.planning.fast_rollout.ContactState`), a chunk at a time,
+   only as far as the next ones to verify. After two failures (the forearm
+   folds onto the base, the arm whips or dips below the ground in stage 2)
+   feasibility is **mapped** along the path (:meth:`_Search.map_feasibility`):
+   the coarse level's candidates are screened whole, those between two that
+   fail are set aside, and the neighbourhoods of the best that pass refined;
 4b. **polish**: when the plan was found where the search was coarse (the best
    screened candidates failed after the intercept), its own neighbourhood is
    refined level by level and any better candidate there verified
    (:meth:`_Search.polish`);
-5. if nothing screened passes, every remaining candidate is screened and
-   verified the same way, so ``unreachable`` is never a shortcut's artefact;
+5. if nothing screened passes, every remaining candidate (those set aside
+   too) is screened and verified the same way, so ``unreachable`` is never a
+   shortcut's artefact;
 6. ``panda`` profile, when no candidate can match the ball's velocity within
    Franka's limits: the **best partial match** - the paddle meets the ball with
    a fraction ``match`` of its velocity, for the largest fraction in
@@ -75,7 +81,7 @@ from paddlecatch.planner_priority import realtime_priority
 from paddlecatch.planner_threads import rollout_threads
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
-from paddlecatch.planning.fast_rollout import fast_rollout
+from paddlecatch.planning.fast_rollout import ContactState, fast_rollout, join_stages
 from paddlecatch.planning.intercept import (
     PlanResult,
     _reason,
@@ -91,6 +97,7 @@ from paddlecatch.planning.screen import (
     PARTIAL_SCREEN_DT,
     PARTIAL_SCREEN_FOLLOW,
     PARTIAL_SCREEN_LIMIT_SLACK,
+    SCREEN_DT,
     lag_estimate,
     prescreen_at,
     screen_system,
@@ -123,7 +130,10 @@ class _Problem:
         self.dq0, self.ddq0 = dq0, ddq0
         self.screen = screen_system(system)
         self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT, PARTIAL_SCREEN_LIMIT_SLACK)
-        self.screen_whole = screen_system(system, WHOLE_SCREEN_DT)
+        # the whole-motion screen: the stage-1 screen's loop (then it resumes that screen's
+        # stage 1) unless its step differs
+        self.screen_whole = (self.screen if WHOLE_SCREEN_DT == SCREEN_DT
+                             else screen_system(system, WHOLE_SCREEN_DT))
         self.prescreen = prescreen_at(system, q0) if system.profile.enforce_limits else None
         # the prescreen's estimate at any match, its products done once for the plan
         self.estimate = None if self.prescreen is None else self.prescreen.family(family)
@@ -152,11 +162,18 @@ class _Search:
         self.over = np.zeros(len(self.cands), dtype=bool)  # the screen stopped it at the limits
         self.tried = np.zeros(len(self.cands), dtype=bool)  # verified by a whole 1 ms rollout
         self.chosen = -1  # the candidate of the last plan lazy_stage2 found
+        self.whole_ok = np.zeros(len(self.cands), dtype=bool)  # passed the whole-motion screen
+        self.whole_first = False  # screen each whole motion before verifying it (see lazy_stage2)
+        self.mapped = False  # lazy_stage2 has switched after its failures
+        # set aside by map_feasibility: between coarse candidates that both fail whole
+        self.presumed_out = np.zeros(len(self.cands), dtype=bool)
         if problem.prescreen is not None:  # candidates no motion within the limits can reach
             keep = problem.ratio(match) <= problem.prescreen.bound if keep is None else keep
             self.kappa[~keep] = np.inf
         self.problem = problem
         self._references = None
+        # the stage-1 screen's records and end states (full matches), by candidate
+        self._stage1 = self._state = self._has_stage1 = None
         # the contact-lag prescreen (full matches only): the candidates it has seen
         self._lag_seen = np.full(len(self.cands), follow_through)
         self.eager_lag = False  # prune each row for lag before its screen (a fast throw's few)
@@ -199,13 +216,45 @@ class _Search:
         """``system``: the screen's (default: the exact 1 ms rollout)."""
         screen = system is not None
         system = self.system if system is None else system
+        keep_state = screen and stage1_only and not self.follow_through
         result = fast_rollout(system, self.q0, self.t0, self.cands.face, self.spline,
                               self.ball_ref, stage1_only=stage1_only, dq0=self.dq0,
                               ddq0=self.ddq0, follow_through=self.follow_through, rows=rows,
                               follow_for=PARTIAL_SCREEN_FOLLOW if screen else np.inf,
-                              stop_at_collision=True, **self.problem.path)
+                              stop_at_collision=True, with_state=keep_state, **self.problem.path)
+        if keep_state:  # the screen's stage 1, kept for a whole-motion screen to resume
+            result, state = result
+            self._keep_stage1(rows, result, state)
+        return result, self._passes(system, result, stage1_only)
+
+    def _passes(self, system, result, stage1_only):
         failures = self.problem.failures if not self.follow_through else None
-        return result, passes(system, result, stage1_only, self.follow_through, failures)
+        return passes(system, result, stage1_only, self.follow_through, failures)
+
+    def _keep_stage1(self, rows, result: RolloutResult, state: ContactState) -> None:
+        if self._stage1 is None:
+            n = len(self.cands)
+            self._stage1 = RolloutResult(*(np.zeros((n,) + x.shape[1:]) for x in result))
+            self._state = ContactState(*(np.zeros((n, 7)) for _ in range(3)))
+            self._has_stage1 = np.zeros(n, dtype=bool)
+        for whole, part in zip(self._stage1 + self._state, result + state):
+            whole[rows] = part
+        self._has_stage1[rows] = True
+
+    def _screen_rollout(self, rows):
+        """The whole-motion screen of ``rows``: stage 2 resumed from the screen's own
+        stage 1 where it was kept (the same records as unrolling both, at half the
+        ticks), else both stages unrolled."""
+        screen = self.problem.screen_whole
+        if (self._stage1 is None or screen is not self.screen
+                or not self._has_stage1[rows].all()):
+            return self.rollout(rows, stage1_only=False, system=screen)[1]
+        stage2 = fast_rollout(screen, self.q0, self.t0, self.cands.face, self.spline,
+                              self.ball_ref, dq0=self.dq0, ddq0=self.ddq0, rows=rows,
+                              stop_at_collision=True, resume=self._state.take(rows),
+                              **self.problem.path)
+        stage1 = RolloutResult(*(x[rows] for x in self._stage1))
+        return self._passes(screen, join_stages(stage1, stage2), False)
 
     def evaluate(self, rows: np.ndarray) -> None:
         """Screened stage-1 condition numbers of ``rows`` (inf where the screen rejects;
@@ -245,44 +294,78 @@ class _Search:
             offsets = np.arange(-radius, radius + 1, stride)
             self.evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
 
-    def lazy_stage2(self, score: np.ndarray | None = None, below: float = np.inf):
-        """Whole 1 ms rollouts of the screened candidates not verified yet (with a
-        screened condition number under ``below``), in order of (``score``, then)
-        screened condition number - those the screen puts past the limit margin
-        (only within its slack) last - until one passes every check. Returns the
-        plan (or None) and the number of rollouts; ``self.chosen`` is the plan's
-        candidate."""
-        order = np.flatnonzero(np.isfinite(self.kappa) & ~self.tried & (self.kappa < below))
+    def pending(self, score: np.ndarray | None = None, below: float = np.inf) -> np.ndarray:
+        """The candidates still to verify, in the order :meth:`lazy_stage2` takes them:
+        screened, not verified, not set aside by the feasibility map, a screened
+        condition number under ``below``; by (``score``, then) condition number, those
+        the screen puts past the limit margin (only within its slack) last."""
+        order = np.flatnonzero(np.isfinite(self.kappa) & ~self.tried & ~self.presumed_out
+                               & (self.kappa < below))
         keys = (self.kappa[order],) + (() if score is None else (score[order],))
-        order = order[np.lexsort(keys + (self.edge[order],))]
+        return order[np.lexsort(keys + (self.edge[order],))]
+
+    def screen_whole(self, rows: np.ndarray) -> np.ndarray:
+        """Screen the whole motion (stage 1 and 2 at ``WHOLE_SCREEN_DT``) of the
+        ``rows`` not screened whole yet; those it rejects are out (as in
+        :meth:`evaluate`). Returns the mask of ``rows`` that passed it."""
+        rows = np.asarray(rows, dtype=np.int64)
+        todo = rows[~self.whole_ok[rows] & ~self.tried[rows] & np.isfinite(self.kappa[rows])]
+        if len(todo):
+            ok = self._screen_rollout(todo)
+            self.kappa[todo[~ok]] = np.inf
+            self.whole_ok[todo[ok]] = True
+        return self.whole_ok[rows] & np.isfinite(self.kappa[rows])
+
+    def _screened_first(self, order: np.ndarray, give_up: float = np.inf
+                        ) -> tuple[np.ndarray, int]:
+        """``order`` less what the whole-motion screen rejects, screened in order a
+        chunk at a time only as far as the next ``LAZY_BATCH`` rows to verify (the
+        same rows are verified as when every one is screened first): the first
+        chunk as many as are verified at once, then ``WHOLE_SCREEN_CHUNK``; it
+        stops early once it has rejected ``give_up``. Also returns how many the
+        screen rejected."""
+        done = 0  # order[:done] has passed the whole-motion screen
+        rejected = 0
+        size = LAZY_BATCH
+        while done < min(LAZY_BATCH, len(order)) and rejected < give_up:
+            chunk = order[done:done + size]
+            ok = self.screen_whole(chunk)
+            order = np.r_[order[:done], chunk[ok], order[done + len(chunk):]]
+            done += int(np.sum(ok))
+            rejected += int(np.sum(~ok))
+            size = WHOLE_SCREEN_CHUNK
+        return order, rejected
+
+    def lazy_stage2(self, score: np.ndarray | None = None, below: float = np.inf,
+                    map_feasibility=None, screen_first: bool = False):
+        """Whole 1 ms rollouts of :meth:`pending`, ``LAZY_BATCH`` at a time, until one
+        passes every check. Returns the plan (or None) and the number of rollouts;
+        ``self.chosen`` is the plan's candidate.
+
+        After ``SCREEN_STAGE2_AFTER`` failures (verified, or rejected by the
+        whole-motion screen) the rest likely fail after the intercept too (stage 2
+        folds the wrist into the arm, whips, dips below the ground, turns the face
+        too fast): from then on (for the rest of the plan) the contact lag is
+        estimated and each candidate's whole motion is screened at the coarse step
+        before it is verified, and ``map_feasibility`` (a callable, or None) is
+        called once: :meth:`map_feasibility`. ``screen_first``: screen each whole
+        motion before it is verified from the start (a full match's whole-motion
+        screen resumes its stage-1 screen: a tenth of a verification)."""
         tried = 0
-        start = 0
-        screened = 0  # order[:screened] has passed the whole-motion screen (from start on)
-        while start < len(order):
-            if start == SCREEN_STAGE2_AFTER:
-                # the first verified ones failed: the rest likely fail after the intercept
-                # too (stage 2 folds the wrist into the arm, whips, dips below the
-                # ground, turns the face too fast): estimate the lag, then screen their
-                # whole motion at the coarse step first
-                rest = order[start:]
-                self.prune_lagging(rest)
-                order = np.r_[order[:start], rest[~np.isinf(self.kappa[rest])]]
-                screened = start
-            if start >= SCREEN_STAGE2_AFTER:
-                # the whole-motion screen, in order, a chunk at a time: only as far as
-                # the next rows to verify (the same rows are verified as when every
-                # one is screened first)
-                while screened < min(start + LAZY_BATCH, len(order)):
-                    chunk = order[screened:screened + WHOLE_SCREEN_CHUNK]
-                    _, ok = self.rollout(chunk, stage1_only=False,
-                                         system=self.problem.screen_whole)
-                    self.kappa[chunk[~ok]] = np.inf  # the screen rejects them, as evaluate()
-                    order = np.r_[order[:screened], chunk[ok], order[screened + len(chunk):]]
-                    screened += int(np.sum(ok))
-                if start >= len(order):
-                    break
-            rows = order[start:start + LAZY_BATCH]
-            start += LAZY_BATCH
+        failed = 0
+        self.whole_first |= screen_first
+        while True:
+            order = self.pending(score, below)
+            if self.whole_first:
+                give_up = np.inf if self.mapped else SCREEN_STAGE2_AFTER - failed
+                order, rejected = self._screened_first(order, give_up)
+                failed += rejected
+                if failed >= SCREEN_STAGE2_AFTER and not self.mapped:
+                    self._map(score, below, map_feasibility)
+                    continue
+            rows = order[:LAZY_BATCH]
+            if not len(rows):
+                return None, tried
             result, ok = self.rollout(rows, stage1_only=False)
             self.tried[rows] = True
             tried += len(rows)
@@ -294,7 +377,64 @@ class _Search:
                                                 self.system.length_scale)[0])
                 return make_plan(self.cands, self.spline, self.ball_ref, best, exact,
                                  result.q_contact[i], match=self.match), tried
-        return None, tried
+            failed += len(rows)
+            if failed >= SCREEN_STAGE2_AFTER and not self.mapped:
+                self.whole_first = True
+                self._map(score, below, map_feasibility)
+
+    def _map(self, score, below, map_feasibility) -> np.ndarray:
+        """The switch of :meth:`lazy_stage2` after its failures: the lag prune of the
+        pending candidates and ``map_feasibility``, once. Returns the new pending order."""
+        self.mapped = True
+        self.prune_lagging(self.pending(score, below))
+        if map_feasibility is not None:
+            map_feasibility()
+        return self.pending(score, below)
+
+    def map_feasibility(self, strides, keep) -> None:
+        """Where along the path whole motions pass, from the coarse level: when the
+        best-conditioned candidates fail after the intercept, feasibility is a
+        property of stretches of the path (the forearm folds onto the base for
+        every intercept below some height), not of the condition number. The
+        coarse level's candidates are screened whole in order of condition number
+        until ``keep`` pass; a candidate between two coarse ones that have failed
+        is set aside (``presumed_out``: verified only when nothing else passes);
+        the neighbourhoods of those that pass are refined level by level as
+        :meth:`coarse_to_fine` does."""
+        n = len(self.cands)
+        grid = np.unique(np.r_[np.arange(0, n, strides[0]), n - 1])
+        self.evaluate(grid)
+        seeds = self._best_passing(grid, keep[0])
+        failed = ~np.isfinite(self.kappa[grid]) | self.tried[grid]  # the rest: passed or unknown
+        below = np.clip(np.searchsorted(grid, np.arange(n), side="right") - 1, 0, len(grid) - 1)
+        above = np.clip(np.searchsorted(grid, np.arange(n), side="left"), 0, len(grid) - 1)
+        off_grid = np.ones(n, dtype=bool)
+        off_grid[grid] = False
+        self.presumed_out |= off_grid & failed[below] & failed[above]
+        for level, stride in enumerate(strides[1:]):
+            if not len(seeds):
+                break
+            radius = strides[level] - stride
+            window = np.unique(np.clip(seeds[:, None] + np.arange(-radius, radius + 1, stride),
+                                       0, n - 1))
+            self.presumed_out[window] = False
+            self.evaluate(window)
+            if level + 2 < len(strides):  # an intermediate level: its seeds pass whole
+                seeds = self._best_passing(window, keep[min(level + 1, len(keep) - 1)])
+
+    def _best_passing(self, rows: np.ndarray, count: int) -> np.ndarray:
+        """The ``count`` best-conditioned of ``rows`` (screened, not verified) that pass
+        the whole-motion screen, screened in that order a chunk at a time only as far
+        as needed."""
+        order = rows[np.isfinite(self.kappa[rows]) & ~self.tried[rows]]
+        order = order[np.argsort(self.kappa[order], kind="stable")]
+        found = np.zeros(0, dtype=np.int64)
+        for start in range(0, len(order), WHOLE_SCREEN_CHUNK):
+            chunk = order[start:start + WHOLE_SCREEN_CHUNK]
+            found = np.r_[found, chunk[self.screen_whole(chunk)]]
+            if len(found) >= count:
+                break
+        return found[:count]
 
     def polish(self, plan, strides, tried: int, rounds: int = POLISH_ROUNDS):
         """The plan's own neighbourhood, refined as :meth:`coarse_to_fine` refines the
@@ -311,6 +451,7 @@ class _Search:
                 radius = strides[level] - stride
                 window = np.unique(np.clip(best[:, None] + np.arange(-radius, radius + 1, stride),
                                            0, n - 1))
+                self.presumed_out[window] = False  # a feasible plan's own neighbourhood
                 self.evaluate(window)
                 finite = window[np.isfinite(self.kappa[window])]
                 if not len(finite):
@@ -417,10 +558,13 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
         search.eager_lag = n <= EAGER_LAG_CANDIDATES
         search.coarse_to_fine(strides, keep, np.zeros(n))
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
-        plan, tried = search.lazy_stage2()
+        plan, tried = search.lazy_stage2(
+            map_feasibility=lambda: search.map_feasibility(strides, keep), screen_first=True)
         if plan is not None:
             plan, tried = search.polish(plan, strides, tried)
-        elif np.isnan(search.kappa).any():  # never call unreachable on a shortcut
+        elif np.isnan(search.kappa).any() or search.presumed_out.any():
+            # never call unreachable on a shortcut: every candidate screened and verified
+            search.presumed_out[:] = False
             search.prune_lagging(np.flatnonzero(np.isnan(search.kappa)))
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
             plan, more = search.lazy_stage2()
