@@ -291,6 +291,7 @@ def _constants(system: CatchSystem) -> tuple:
 _NO_BOUNDS = np.full(4, -np.inf)
 
 
+@by_identity
 def _clearance_bounds(system: CatchSystem) -> np.ndarray:
     """(4,) the self clearance, ball clearance, robot height and arm clearance [m] under
     which a candidate fails (:func:`paddlecatch.planning.intercept.accept`)."""

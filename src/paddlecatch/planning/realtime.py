@@ -126,7 +126,9 @@ class _Problem:
     def __init__(self, system, q0, t0, cands, family, dq0, ddq0, path):
         self.system, self.q0, self.t0, self.cands, self.family = system, q0, t0, cands, family
         # the ball's predicted path (rows every physics.dt from t0): the body keeps clear of it
-        self.path = {"ball_path": path, "path_t0": t0, "path_dt": system.physics.dt}
+        # (positions only, contiguous: every rollout reads it as it is)
+        self.path = {"ball_path": np.ascontiguousarray(path[:, :3], dtype=float), "path_t0": t0,
+                     "path_dt": system.physics.dt}
         self.dq0, self.ddq0 = dq0, ddq0
         self.screen = screen_system(system)
         self.screen_partial = screen_system(system, PARTIAL_SCREEN_DT, PARTIAL_SCREEN_LIMIT_SLACK)
@@ -282,14 +284,23 @@ class _Search:
             # past the limit margin itself (within the screen's slack): verified last
             self.edge[rows] = peak > self.system.planner.limit_margin
 
-    def coarse_to_fine(self, strides, keep, score) -> None:
+    def coarse_to_fine(self, strides, keep, score, whole: bool = False) -> None:
+        """Screen every ``strides[0]``-th candidate, then the neighbourhoods of the
+        best ``keep`` (by ``score``, then condition number) at each finer level.
+        ``whole``: the best are those that also pass the whole-motion screen
+        (:meth:`_best_passing`): a neighbourhood whose own stage 2 fails is not
+        refined."""
         n = len(self.cands)
         self.evaluate(np.unique(np.r_[np.arange(0, n, strides[0]), n - 1]))
         for level, stride in enumerate(strides[1:]):
             finite = np.flatnonzero(np.isfinite(self.kappa))
             if not len(finite):
                 break
-            best = finite[np.lexsort((self.kappa[finite], score[finite]))[:keep[min(level, len(keep) - 1)]]]
+            count = keep[min(level, len(keep) - 1)]
+            if whole:
+                best = self._best_passing(finite, count)
+            else:
+                best = finite[np.lexsort((self.kappa[finite], score[finite]))[:count]]
             radius = strides[level] - stride
             offsets = np.arange(-radius, radius + 1, stride)
             self.evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
@@ -556,7 +567,7 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
         problem = _Problem(system, q0, t_now, cands, family, dq0, ddq0, path)
         search = _Search(problem)
         search.eager_lag = n <= EAGER_LAG_CANDIDATES
-        search.coarse_to_fine(strides, keep, np.zeros(n))
+        search.coarse_to_fine(strides, keep, np.zeros(n), whole=True)
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
         plan, tried = search.lazy_stage2(
             map_feasibility=lambda: search.map_feasibility(strides, keep), screen_first=True)
