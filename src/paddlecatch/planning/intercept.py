@@ -173,10 +173,14 @@ def passes(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
     checks = accept(system, result, stage1_only=stage1_only)
     if follow_through:
         checks.pop("keeps_ball_on_paddle", None)
+    masks = list(checks.values())
     if failures is not None:
-        for name, mask in checks.items():
-            failures[name] = failures.get(name, 0) + int(np.sum(~mask))
-    return np.logical_and.reduce(list(checks.values()))
+        for name, mask in zip(checks, masks):
+            failures[name] = failures.get(name, 0) + len(mask) - int(np.count_nonzero(mask))
+    ok = masks[0].copy()
+    for mask in masks[1:]:
+        ok &= mask
+    return ok
 
 
 def limit_ratios(system: CatchSystem, result: RolloutResult) -> np.ndarray:
