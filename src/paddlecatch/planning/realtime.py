@@ -113,7 +113,7 @@ EAGER_LAG_CANDIDATES = 160  # up to this many candidates (a fast throw) the lag 
 WHOLE_SCREEN_DT = 0.005  # s: the step of that whole-motion screen
 SCREEN_STAGE2_AFTER = 2  # failed whole rollouts after which the rest are screened whole first
 POLISH_ROUNDS = 4  # refinements around a plan found where the search was coarse, at most
-WHOLE_SCREEN_CHUNK = 8  # candidates per round of that screen (in the order they are verified)
+WHOLE_SCREEN_CHUNK = 4  # candidates per round of that screen (in the order they are verified)
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
 REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
 BINDING_PICKS = 8  # stretches of the path whose gentlest candidates may word an infeasible plan
@@ -284,12 +284,11 @@ class _Search:
             # past the limit margin itself (within the screen's slack): verified last
             self.edge[rows] = peak > self.system.planner.limit_margin
 
-    def coarse_to_fine(self, strides, keep, score, whole: bool = False) -> None:
+    def coarse_to_fine(self, strides, keep, score) -> None:
         """Screen every ``strides[0]``-th candidate, then the neighbourhoods of the
-        best ``keep`` (by ``score``, then condition number) at each finer level.
-        ``whole``: the best are those that also pass the whole-motion screen
-        (:meth:`_best_passing`): a neighbourhood whose own stage 2 fails is not
-        refined."""
+        best ``keep`` (by ``score``, then condition number) at each finer level
+        (refining only around those that also pass the whole-motion screen was
+        measured slower: most plans pass their first verification)."""
         n = len(self.cands)
         self.evaluate(np.unique(np.r_[np.arange(0, n, strides[0]), n - 1]))
         for level, stride in enumerate(strides[1:]):
@@ -297,10 +296,7 @@ class _Search:
             if not len(finite):
                 break
             count = keep[min(level, len(keep) - 1)]
-            if whole:
-                best = self._best_passing(finite, count)
-            else:
-                best = finite[np.lexsort((self.kappa[finite], score[finite]))[:count]]
+            best = finite[np.lexsort((self.kappa[finite], score[finite]))[:count]]
             radius = strides[level] - stride
             offsets = np.arange(-radius, radius + 1, stride)
             self.evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
@@ -567,7 +563,7 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
         problem = _Problem(system, q0, t_now, cands, family, dq0, ddq0, path)
         search = _Search(problem)
         search.eager_lag = n <= EAGER_LAG_CANDIDATES
-        search.coarse_to_fine(strides, keep, np.zeros(n), whole=True)
+        search.coarse_to_fine(strides, keep, np.zeros(n))
         counts["prescreened"] = int(np.sum(np.isinf(search.kappa)))
         plan, tried = search.lazy_stage2(
             map_feasibility=lambda: search.map_feasibility(strides, keep), screen_first=True)
