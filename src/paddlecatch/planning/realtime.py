@@ -13,7 +13,7 @@ fewer ticks:
    condition number and the peak joint motion closely - for every 6th candidate
    (12th, 3rd for many), then for every candidate near the 3 best;
 4. **verification**: whole 1 ms rollouts of the screened candidates in order of
-   condition number, two at a time (one per core), until one passes every check;
+   condition number, one per rollout thread at a time, until one passes every check;
    the plan carries that rollout's own condition number. Each is first screened
    whole (stage 2 at 5 ms, resumed from its stage-1 screen's end state:
    :class:`paddlecatch.planning.fast_rollout.ContactState`), a chunk at a time,
@@ -69,6 +69,7 @@ from __future__ import annotations
 import dataclasses
 import time
 
+import numba
 import numpy as np
 
 from paddlecatch.ball.kernels import predict_flight_fast
@@ -108,7 +109,7 @@ from paddlecatch.robot.limits import FRANKA_CARTESIAN_LIMITS, JOINT_NAMES
 from paddlecatch.robot.model import TipPose
 from paddlecatch.robot.profiles import get_profile
 
-LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 (one per core)
+LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 at most (one per rollout thread)
 EAGER_LAG_CANDIDATES = 160  # up to this many candidates (a fast throw) the lag prune comes first
 WHOLE_SCREEN_DT = 0.005  # s: the step of that whole-motion screen
 SCREEN_STAGE2_AFTER = 2  # failed whole rollouts after which the rest are screened whole first
@@ -167,6 +168,9 @@ class _Search:
         self.whole_ok = np.zeros(len(self.cands), dtype=bool)  # passed the whole-motion screen
         self.whole_first = False  # screen each whole motion before verifying it (see lazy_stage2)
         self.mapped = False  # lazy_stage2 has switched after its failures
+        # verified at once: one per rollout thread of this plan (on one thread, a second
+        # rollout beside the first would only add its time when the first passes)
+        self.batch = max(1, min(LAZY_BATCH, numba.get_num_threads()))
         # set aside by map_feasibility: between coarse candidates that both fail whole
         self.presumed_out = np.zeros(len(self.cands), dtype=bool)
         if problem.prescreen is not None:  # candidates no motion within the limits can reach
@@ -326,15 +330,15 @@ class _Search:
     def _screened_first(self, order: np.ndarray, give_up: float = np.inf
                         ) -> tuple[np.ndarray, int]:
         """``order`` less what the whole-motion screen rejects, screened in order a
-        chunk at a time only as far as the next ``LAZY_BATCH`` rows to verify (the
+        chunk at a time only as far as the next ``self.batch`` rows to verify (the
         same rows are verified as when every one is screened first): the first
         chunk as many as are verified at once, then ``WHOLE_SCREEN_CHUNK``; it
         stops early once it has rejected ``give_up``. Also returns how many the
         screen rejected."""
         done = 0  # order[:done] has passed the whole-motion screen
         rejected = 0
-        size = LAZY_BATCH
-        while done < min(LAZY_BATCH, len(order)) and rejected < give_up:
+        size = self.batch
+        while done < min(self.batch, len(order)) and rejected < give_up:
             chunk = order[done:done + size]
             ok = self.screen_whole(chunk)
             order = np.r_[order[:done], chunk[ok], order[done + len(chunk):]]
@@ -345,7 +349,7 @@ class _Search:
 
     def lazy_stage2(self, score: np.ndarray | None = None, below: float = np.inf,
                     map_feasibility=None, screen_first: bool = False):
-        """Whole 1 ms rollouts of :meth:`pending`, ``LAZY_BATCH`` at a time, until one
+        """Whole 1 ms rollouts of :meth:`pending`, ``self.batch`` at a time, until one
         passes every check. Returns the plan (or None) and the number of rollouts;
         ``self.chosen`` is the plan's candidate.
 
@@ -370,7 +374,7 @@ class _Search:
                 if failed >= SCREEN_STAGE2_AFTER and not self.mapped:
                     self._map(score, below, map_feasibility)
                     continue
-            rows = order[:LAZY_BATCH]
+            rows = order[:self.batch]
             if not len(rows):
                 return None, tried
             result, ok = self.rollout(rows, stage1_only=False)
