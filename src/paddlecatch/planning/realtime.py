@@ -113,6 +113,7 @@ LAZY_BATCH = 2  # whole rollouts per round of the lazy stage 2 at most (one per 
 EAGER_LAG_CANDIDATES = 160  # up to this many candidates (a fast throw) the lag prune comes first
 WHOLE_SCREEN_DT = 0.005  # s: the step of that whole-motion screen
 SCREEN_STAGE2_AFTER = 2  # failed whole rollouts after which the rest are screened whole first
+POLISH_GAIN = 0.02  # polish verifies a candidate only if its condition number is this much lower
 POLISH_ROUNDS = 4  # refinements around a plan found where the search was coarse, at most
 WHOLE_SCREEN_CHUNK = 4  # candidates per round of that screen (in the order they are verified)
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
@@ -453,7 +454,8 @@ class _Search:
         number fail after the intercept, the plan lies where the search was coarse,
         and a neighbour may be better (the exhaustive search would take it). Each
         round screens around the chosen candidate, level by level, and verifies
-        the screened ones better than it; it stops when none is. Returns the plan
+        the screened ones better than it by more than ``POLISH_GAIN`` (the exhaustive
+        search's choice within that share); it stops when none is. Returns the plan
         and the number of whole rollouts so far (``tried`` plus this method's)."""
         n = len(self.cands)
         for _ in range(rounds):
@@ -468,7 +470,7 @@ class _Search:
                 if not len(finite):
                     break
                 best = finite[np.argsort(self.kappa[finite], kind="stable")[:1]]
-            better, more = self.lazy_stage2(below=self.kappa[self.chosen])
+            better, more = self.lazy_stage2(below=self.kappa[self.chosen] / (1.0 + POLISH_GAIN))
             tried += more
             if better is None:
                 break
