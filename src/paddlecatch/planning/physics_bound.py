@@ -1,0 +1,315 @@
+"""What physics allows: the least relative normal speed any motion within Franka's limits reaches.
+
+For a throw (the ball's state at t = 0, the arm at rest at its start pose q0) this
+module bounds, over the intercept candidates along the ball's predicted path
+(:func:`paddlecatch.planning.candidates.make_candidates`, the planner's
+workspace rules), the least relative **normal** speed at contact [m/s]:
+
+    u_n = (1 - s*) |v_ball . n_c|,
+
+where n_c is the candidate's catching normal (the one stage 2 starts pushing
+along, :func:`paddlecatch.control.references.contact_normal`) and s* the largest
+share s in [0, 1] of the ball's normal velocity the paddle can meet it with.
+
+For each candidate (t_c, p_c, v_ball, n_c), every ``candidate_stride``-th:
+
+1. **q_c** - the planner's 5-DOF inverse kinematics at the intercept
+   (:func:`paddlecatch.planning.joint_targets.intercept_states`, seeded at q0);
+2. for a share s, the paddle's velocity at contact u(s) - either ``s (v_ball . n_c)
+   n_c`` (the normal part only; a tangential slip stays, which stage 2 takes up)
+   or ``s v_ball`` (the whole velocity scaled, as the planner's partial match) - and
+   the face not turning (the two angular rates about axes in the face zero, the
+   spin about the normal free); the joint velocity is the least one in Franka's
+   velocity units, dq_c = D (J D)^+ [u; 0; 0] with D = diag(dq_max) (it minimises
+   sum (dq_i / dq_max_i)^2), the arrival acceleration zero;
+3. s is reachable iff Ruckig's time-optimal duration from rest at q0 to
+   (q_c, dq_c(s), 0), within Franka's full velocity, acceleration and jerk limits
+   (``limit_share`` of them) and the position range at the target, is at most t_c
+   (:class:`paddlecatch.planning.joint_motion.TimeOptimal`);
+4. s* by a grid of ``grid_points`` shares, then ``bisection_steps`` halvings between
+   the largest reachable one and the next.
+
+**What makes it a bound, and what keeps it an estimate.** It is permissive where
+the planner is strict: Franka's full limits (the planner keeps 90 %), the position
+range only at the target (a lower bound on any motion's time that keeps within
+it), nothing after contact (no stage 2, no tracking, no collision of the body), no
+planning latency, and only the normal part of the velocity to match. It is an
+estimate where a motion could do better than the one looked at: one IK branch per
+candidate (the tracker's, pulled toward the start pose), the limit-weighted
+least-norm joint velocity (the null space is not searched), zero acceleration and
+angular velocity at contact, candidates ``candidate_stride`` ms apart, s found
+assuming reachability falls with s between grid points, and the face normal held
+at the catching normal n_c (a face tilted further leaves less normal speed and
+more slip than stage 2 is built to take up). So: ``best_normal_speed_m_s`` is a
+bound over these motions (:data:`BOUND_METHOD`), not over all motions.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from paddlecatch.ball.kernels import predict_flight_fast
+from paddlecatch.control.references import BallStopReference
+from paddlecatch.exceptions import ConfigError
+from paddlecatch.planning.candidates import make_candidates
+from paddlecatch.planning.joint_motion import JointState, MotionBounds, TimeOptimal
+from paddlecatch.planning.joint_targets import intercept_states
+from paddlecatch.planning.system import CatchSystem
+
+BOUND_METHOD = ("ruckig time-optimal from rest at q0 within Franka's limits, per candidate: "
+                "planner IK, least-norm joint velocity, zero arrival acceleration, "
+                "catching normal, largest reachable share of the normal velocity")
+VELOCITY_MODES = ("normal", "velocity")  # PhysicsBoundConfig.velocity_modes
+
+
+@dataclass(frozen=True)
+class PhysicsBoundConfig:
+    """What :func:`physics_bound` searches.
+
+    Attributes:
+        candidate_stride: every this many candidates (1 ms apart on the path) [-].
+        grid_points: shares s of the ball's velocity tried first, evenly over [0, 1] [-].
+        bisection_steps: halvings of s between the largest reachable grid share and the
+            next [-] (8 after a grid of 6: s to 1/1280).
+        limit_share: the fraction of Franka's velocity, acceleration and jerk limits a
+            motion may use [-] (1: the limits themselves; the planner keeps 0.9).
+        velocity_modes: the paddle's contact velocity: ``normal`` (s times the ball's
+            normal velocity) and / or ``velocity`` (s times its whole velocity).
+        normal_blends: the face normals tried, each ``normalize(b n_c + (1 - b) n_0)``
+            between the catching normal n_c (b = 1) and the start pose's face normal n_0
+            (b = 0): the normals the planner's partial matches lean through [-].
+    """
+
+    candidate_stride: int = 4
+    grid_points: int = 6
+    bisection_steps: int = 8
+    limit_share: float = 1.0
+    velocity_modes: tuple[str, ...] = VELOCITY_MODES
+    normal_blends: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("candidate_stride", "grid_points"):
+            value = getattr(self, name)
+            if value != int(value) or value < (1 if name == "candidate_stride" else 2):
+                raise ConfigError(f"physics_bound.{name}", f"got {value!r}",
+                                  "an integer >= 1" if name == "candidate_stride"
+                                  else "an integer >= 2")
+        if self.bisection_steps != int(self.bisection_steps) or self.bisection_steps < 0:
+            raise ConfigError("physics_bound.bisection_steps", f"got {self.bisection_steps!r}",
+                              "an integer >= 0")
+        if not 0.0 < self.limit_share <= 1.0:
+            raise ConfigError("physics_bound.limit_share", f"got {self.limit_share!r}",
+                              "(0, 1]")
+        if not self.normal_blends or any(not 0.0 <= b <= 1.0 for b in self.normal_blends):
+            raise ConfigError("physics_bound.normal_blends", f"got {self.normal_blends!r}",
+                              "values in [0, 1]")
+        bad = [m for m in self.velocity_modes if m not in VELOCITY_MODES]
+        if bad or not self.velocity_modes:
+            raise ConfigError("physics_bound.velocity_modes", f"got {self.velocity_modes!r}",
+                              ", ".join(VELOCITY_MODES))
+
+
+@dataclass(frozen=True)
+class PhysicsBound:
+    """The bound of one throw (SI).
+
+    Attributes:
+        best_normal_speed_m_s: the least relative normal speed at contact any motion
+            looked at reaches [m/s] (inf: none reaches any candidate in time).
+        full_normal_speed_m_s: the ball's normal speed at that candidate [m/s] (the
+            least over the candidates reached at all when none is); NaN: no candidate.
+        t_contact_s: that candidate's time [s] (NaN: none).
+        speed_share: s* there [-]; velocity_mode: the mode that reached it ("" none).
+        normal_blend: the face normal's blend there (1: the catching normal) [-].
+        n_candidates: the candidates on the path; n_reached: those reachable at rest.
+        reason: "" when a candidate is reachable, else why none is.
+        elapsed_s: the wall time of the computation [s].
+        bound_method: how it was computed (:data:`BOUND_METHOD`).
+    """
+
+    best_normal_speed_m_s: float
+    full_normal_speed_m_s: float
+    t_contact_s: float
+    speed_share: float
+    velocity_mode: str
+    normal_blend: float
+    n_candidates: int
+    n_reached: int
+    reason: str
+    elapsed_s: float
+    bound_method: str = BOUND_METHOD
+
+    def as_dict(self) -> dict:
+        """The ``summary.json`` ``physics_bound`` block (inf and NaN as None)."""
+        out = {}
+        for key, value in self.__dict__.items():
+            if isinstance(value, float) and not np.isfinite(value):
+                value = None
+            out[key] = value
+        return out
+
+    def allows(self, threshold_m_s: float) -> bool:
+        """Whether the bound is at most ``threshold_m_s`` [m/s]."""
+        return bool(self.best_normal_speed_m_s <= threshold_m_s)
+
+
+def limit_bounds(system: CatchSystem, share: float) -> MotionBounds:
+    """Franka's limits times ``share`` [-], the full position range [rad]."""
+    lim = system.profile.limits
+    return MotionBounds(np.asarray(lim.q_min, float), np.asarray(lim.q_max, float),
+                        share * lim.dq_max, share * lim.ddq_max, share * lim.dddq_max)
+
+
+def contact_joint_velocity(J_world_tip: np.ndarray, n_world: np.ndarray, u_world: np.ndarray,
+                           dq_max: np.ndarray) -> np.ndarray:
+    """(7,) the least joint velocity, in units of ``dq_max`` [rad/s], that moves the tip at
+    ``u_world`` [m/s] with no angular rate about the two axes in the face (normal
+    ``n_world``): dq = D (A D)^+ [u; 0; 0], A the tip Jacobian's linear rows and the
+    angular ones projected on the face's axes, D = diag(dq_max)."""
+    e1 = np.cross(n_world, [1.0, 0.0, 0.0] if abs(n_world[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n_world, e1)
+    A = np.vstack([J_world_tip[:3], e1 @ J_world_tip[3:], e2 @ J_world_tip[3:]])
+    y = np.linalg.pinv(A * dq_max[None], rcond=1e-8) @ np.concatenate([u_world, [0.0, 0.0]])
+    return dq_max * y
+
+
+class _Reach:
+    """Whether the arm reaches a candidate's pose with a given contact velocity in time."""
+
+    def __init__(self, system: CatchSystem, q0: np.ndarray, share: float) -> None:
+        self.bounds = limit_bounds(system, share)
+        self.generator = TimeOptimal(JointState.at_rest(q0), self.bounds)
+
+    def __call__(self, q_c: np.ndarray, dq_unit: np.ndarray, s: float, t_c: float) -> bool:
+        dq = s * dq_unit
+        if np.any(np.abs(dq) > self.bounds.dq_max):
+            return False
+        zero = np.zeros_like(dq)
+        return self.generator.duration(JointState(q_c, dq, zero)) <= t_c
+
+
+def _largest_share(reach: _Reach, q_c, dq_unit, t_c, cfg: PhysicsBoundConfig,
+                   floor: float = 0.0) -> float | None:
+    """s* of one candidate and mode (s = 0 known reachable), or None when ``floor`` (the
+    share it needs to beat the best so far) is not reachable: the grid from ``floor``,
+    then bisection between the largest reachable share and the next."""
+    if floor > 0.0 and not reach(q_c, dq_unit, floor, t_c):
+        return None
+    grid = np.linspace(floor, 1.0, cfg.grid_points)
+    lo = floor
+    for s in grid[1:]:
+        if not reach(q_c, dq_unit, float(s), t_c):
+            break
+        lo = float(s)
+    else:
+        return 1.0
+    hi = lo + (grid[1] - grid[0])
+    for _ in range(cfg.bisection_steps):
+        mid = 0.5 * (lo + hi)
+        if reach(q_c, dq_unit, mid, t_c):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _no_bound(reason: str, n_candidates: int, t0: float, full: float = np.nan) -> PhysicsBound:
+    return PhysicsBound(np.inf, full, np.nan, np.nan, "", np.nan, n_candidates, 0, reason,
+                        time.perf_counter() - t0)
+
+
+def physics_bound(system: CatchSystem, ball, q0: np.ndarray | None = None,
+                  config: PhysicsBoundConfig | None = None) -> PhysicsBound:
+    """The throw's bound (see the module docstring).
+
+    Args:
+        system: the catch system (its profile's limits; the ``panda`` one is meant).
+        ball: the ball's :class:`~paddlecatch.ball.state.BallState` at t = 0.
+        q0: the arm's start pose at rest [rad] (default: ``system.q_start``).
+        config: what is searched (default :class:`PhysicsBoundConfig`).
+
+    Returns:
+        A :class:`PhysicsBound`; no candidate, or none reachable: an infinite bound
+        with the reason (an expected outcome, not an error).
+    """
+    t0 = time.perf_counter()
+    cfg = PhysicsBoundConfig() if config is None else config
+    q0 = np.asarray(system.q_start if q0 is None else q0, float)
+    path = predict_flight_fast(ball, system.planner.horizon, system.physics)
+    n0 = system.robot.tip_pose(q0).n_world
+    cands = make_candidates(system, path, 0.0, 0.0, n0=n0).candidates
+    if not len(cands):
+        return _no_bound("no intercept candidate: the ball's path never enters the workspace "
+                         "(or only after it touches the ground)", 0, t0)
+    cands = cands.take(np.arange(0, len(cands), cfg.candidate_stride))
+    reach = _Reach(system, q0, cfg.limit_share)
+    best = _Best()
+    seeds = np.full((len(cands), 7), np.nan)
+    seeds[0] = q0
+    for blend in cfg.normal_blends:
+        n = _normals(cands.n_c, cands.face[:, None] * n0, blend)
+        ref = BallStopReference(cands.t_c, cands.slowdown, cands.p_ball, cands.v_ball,
+                                cands.a_ball, n)
+        states = intercept_states(system, seeds, cands.face, cands.p_ball - system.standoff * n,
+                                  ref)
+        seeds[states.ok] = states.q[states.ok]
+        v_n = -np.einsum("ij,ij->i", cands.v_ball, n)  # > 0: the ball closes on the face
+        for b in np.flatnonzero(states.ok & (v_n > 0.0)):
+            _search_candidate(system, reach, cfg, best, states.q[b], n[b], cands.v_ball[b],
+                              float(v_n[b]), float(cands.t_c[b]), float(cands.face[b]), blend)
+            if best.value <= 0.0:
+                break
+        if best.value <= 0.0:
+            break
+    if not best.reached:
+        return _no_bound("no intercept candidate is reachable in time, even at rest "
+                         f"({len(cands)} looked at)", len(cands), t0)
+    return PhysicsBound(best.value, best.full, best.t_c, best.share, best.mode, best.blend,
+                        len(cands), len(best.reached), "", time.perf_counter() - t0)
+
+
+def _normals(n_catch: np.ndarray, n_start: np.ndarray, blend: float) -> np.ndarray:
+    """(B, 3) the face normals ``normalize(blend n_catch + (1 - blend) n_start)`` (the
+    planner's partial-match normals, :meth:`ReferenceFamily.end`)."""
+    n = blend * n_catch + (1.0 - blend) * n_start
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+class _Best:
+    """The least value found so far and where."""
+
+    def __init__(self) -> None:
+        self.value, self.full, self.t_c, self.share = np.inf, np.nan, np.nan, np.nan
+        self.mode, self.blend = "", np.nan
+        self.reached: set[float] = set()  # candidate times reachable at rest
+
+
+def _search_candidate(system, reach: _Reach, cfg: PhysicsBoundConfig, best: _Best, q_c, n, v_ball,
+                      v_n: float, t_c: float, face: float, blend: float) -> None:
+    """One candidate at one normal: s* of each velocity mode, into ``best``."""
+    if not reach(q_c, np.zeros(7), 0.0, t_c):
+        return  # not even at rest in time
+    best.reached.add(round(t_c, 6))
+    if v_n < best.value:  # s = 0
+        best.value, best.full, best.t_c, best.share, best.blend = v_n, v_n, t_c, 0.0, blend
+        best.mode = cfg.velocity_modes[0]
+    J = system.arm_at(q_c, face).J_world_tip[0]
+    for mode in cfg.velocity_modes:
+        u = -v_n * n if mode == "normal" else v_ball
+        dq_unit = contact_joint_velocity(J, n, u, reach.bounds.dq_max)
+        floor = max(0.0, 1.0 - best.value / v_n) if np.isfinite(best.value) else 0.0
+        s = _largest_share(reach, q_c, dq_unit, t_c, cfg, floor)
+        if s is None:
+            continue  # it cannot beat the best so far
+        value = (1.0 - s) * v_n
+        if value < best.value:
+            best.value, best.full, best.t_c, best.share, best.mode = value, v_n, t_c, s, mode
+            best.blend = blend
+
+
+__all__ = ["BOUND_METHOD", "PhysicsBound", "PhysicsBoundConfig", "contact_joint_velocity",
+           "limit_bounds", "physics_bound"]
