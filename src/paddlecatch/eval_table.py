@@ -12,6 +12,9 @@ Columns (:data:`COLUMNS`; an empty cell: no value, e.g. no contact, no intercept
 * ``mismatch_m_s``: the ball-paddle velocity at first contact; ``offset_m``: its distance
   from the disc centre; ``planning_ms``: the first plan's wall time;
   ``worst_limit_ratio``: the worst ratio to Franka's table over every joint and kind;
+  ``physics_bound_m_s`` (``panda``): the least relative normal speed at contact any
+  motion within Franka's limits looked at reaches (empty: none reaches the ball in
+  time, or another profile; :mod:`paddlecatch.planning.physics_bound`);
 * with the crosscheck: ``mujoco_outcome``, ``mujoco_agrees``.
 """
 
@@ -26,7 +29,8 @@ THROWS_NAME = "throws.csv"
 COLUMNS = ("seed", "outcome", "reason", "contacts", "bounces",
            "p0_x_m", "p0_y_m", "p0_z_m", "v0_x_m_s", "v0_y_m_s", "v0_z_m_s", "speed0_m_s",
            "arrival", "arrival_x_m", "arrival_y_m", "arrival_z_m", "arrival_speed_m_s",
-           "intercept_t_s", "mismatch_m_s", "offset_m", "planning_ms", "worst_limit_ratio")
+           "intercept_t_s", "mismatch_m_s", "offset_m", "planning_ms", "worst_limit_ratio",
+           "physics_bound_m_s")
 CROSSCHECK_COLUMNS = ("mujoco_outcome", "mujoco_agrees")
 
 
@@ -41,7 +45,7 @@ def row(throw: dict) -> list:
              throw["bounces"], *_xyz(throw["p0"]), *_xyz(v0), math.hypot(*v0),
              throw["arrival"], *_xyz(throw["arrival_p"]), throw["arrival_speed"],
              throw["intercept_t"], throw["mismatch"], throw["offset"], throw["planning_ms"],
-             throw["limits"]]
+             throw["limits"], throw.get("physics_bound")]
     if "mujoco_outcome" in throw:
         cells += [throw["mujoco_outcome"], throw["mujoco_agrees"]]
     return cells

@@ -75,7 +75,7 @@ class WorkerSetup:
 
 PER_THROW = ("seed", "outcome", "reason", "contacts", "bounces", "mismatch", "offset",
              "planning_ms", "limits", "p0", "v0", "arrival", "arrival_p", "arrival_speed",
-             "intercept_t")  # report.json per_throw: each throw's figures (SI, see README)
+             "intercept_t", "physics_bound")  # report.json per_throw: each throw's figures (SI, see README)
 
 _WORKER: dict = {"setup": None, "system": None}
 
@@ -146,6 +146,11 @@ def run_throw(setup: WorkerSetup, seed: int) -> dict:
         "arrival": kind, "arrival_p": p_arrival, "arrival_speed": speed,
         "intercept_t": float(plan.t_c) if plan is not None else None,
     }
+    bound = s.get("physics_bound")
+    if bound is not None:  # panda: the least relative normal speed within the limits
+        speed = bound["best_normal_speed_m_s"]
+        out["physics_bound"] = speed  # None: no motion looked at reaches the ball in time
+        out["physics_bound_ms"] = 1e3 * bound["elapsed_s"]
     if setup.crosscheck:
         from paddlecatch.crosscheck import crosscheck_episode
 

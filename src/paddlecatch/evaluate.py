@@ -190,7 +190,9 @@ UNITS = {  # report.json's figures: the unit of each (README, Evaluation)
     "contact_mismatch": "m/s", "contact_offset": "m", "planning_ms": "ms",
     "per_throw": {"mismatch": "m/s", "offset": "m", "planning_ms": "ms",
                   "limits": "1 (worst ratio to Franka's table)", "p0": "m", "v0": "m/s",
-                  "arrival_p": "m", "arrival_speed": "m/s", "intercept_t": "s"},
+                  "arrival_p": "m", "arrival_speed": "m/s", "intercept_t": "s",
+                  "physics_bound": "m/s"},
+    "physics_bound": {"thresholds_m_s": "m/s", "ms": "ms"},
 }
 
 
@@ -253,7 +255,35 @@ def _report(results: list[dict], setup: WorkerSetup, seed: int, wall_s: float) -
                      for r in results if r["outcome"] != "caught"],
         "per_throw": [_per_throw(r) for r in results],
         "wall_s": wall_s,
+        **({"physics_bound": physics_bound_block(results, setup)}
+           if results and "physics_bound_ms" in results[0] else {}),
     }
+
+
+def physics_bound_block(results: list[dict], setup: WorkerSetup) -> dict:
+    """report.json's ``physics_bound`` (``panda``): how many throws the per-throw bound
+    allows - at most the planner's catch-again cap (``catch_again``) or the stickiness
+    (``one_contact``) - and how many of those the planner caught; ``reached`` the share
+    caught of ``catch_again``; ``caught_beyond``: caught throws the bound does not allow
+    (a bound that is not one would show here); the bound's own time per throw [ms]."""
+    from paddlecatch.planning.physics_bound import thresholds
+
+    limits = thresholds(setup.build_system())
+    out: dict = {"thresholds_m_s": limits}
+    caught = [r["outcome"] == "caught" for r in results]
+    for name, value in limits.items():
+        allowed = [r["physics_bound"] is not None and r["physics_bound"] <= value
+                   for r in results]
+        out[name] = {"allowed": sum(allowed),
+                     "caught": sum(a and c for a, c in zip(allowed, caught))}
+    again = out["catch_again"]
+    out["reached"] = again["caught"] / again["allowed"] if again["allowed"] else None
+    out["caught_beyond"] = sum(c for c, r in zip(caught, results)
+                               if r["physics_bound"] is None
+                               or r["physics_bound"] > limits["catch_again"])
+    out["unreachable"] = sum(r["physics_bound"] is None for r in results)
+    out["ms"] = _stats([r["physics_bound_ms"] for r in results])
+    return out
 
 
 REPORT_NAME = "report.json"
@@ -303,9 +333,27 @@ def format_report(r: dict) -> str:
             lines.append(f"  seed {f['seed']:>5}  {f['outcome']:<12} {f['reason']}")
         if len(r["failures"]) > 40:
             lines.append(f"  ... and {len(r['failures']) - 40} more in report.json")
+    if r.get("physics_bound"):
+        lines += ["", *format_physics_bound_block(r["physics_bound"], r["n"])]
     if r.get("crosscheck"):
         lines += ["", *format_crosscheck_block(r["crosscheck"])]
     return "\n".join(lines)
+
+
+def format_physics_bound_block(b: dict, n: int) -> list[str]:
+    """Lines of the report's physics-bound block."""
+    limits, again, one = b["thresholds_m_s"], b["catch_again"], b["one_contact"]
+    lines = [f"physics bound (least relative normal speed within Franka's limits): "
+             f"{again['allowed']} of {n} throws at most {limits['catch_again']:g} m/s "
+             f"(caught after a bounce), {one['allowed']} at most {limits['one_contact']:g} m/s "
+             f"(one contact); {b['unreachable']} not reachable in time at all",
+             f"the planner caught {again['caught']} of the {again['allowed']} it allows "
+             f"({_share(b['reached'])}), {one['caught']} of the {one['allowed']} one-contact ones"
+             f"; caught beyond the bound: {b['caught_beyond']}"]
+    if b["ms"]:
+        lines.append(f"bound time per throw: median {b['ms']['median']:.0f} ms, "
+                     f"p95 {b['ms']['p95']:.0f} ms")
+    return lines
 
 
 def _mm(value) -> str:

@@ -164,9 +164,14 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
     return "caught", "", details
 
 
-def summarize(ep: Episode) -> dict:
-    """The ``summary.json`` contents of an episode (format version 1)."""
+def summarize(ep: Episode, physics_bound: bool | None = None) -> dict:
+    """The ``summary.json`` contents of an episode (format version 1).
+
+    ``physics_bound``: include the throw's ``physics_bound``
+    (:mod:`paddlecatch.planning.physics_bound`; tens of ms); None: for ``panda`` only."""
     system = ep.system
+    if physics_bound is None:
+        physics_bound = system.profile.name == "panda"
     plan = ep.plan.plan
     outcome, reason, details = classify(ep)
     first = first_contact_index(ep)
@@ -217,7 +222,15 @@ def summarize(ep: Episode) -> dict:
         "duration": float(ep.t[-1]),
         "limits": {kind: u.as_dict() for kind, u in usage.items()},
         **({"sensing": sensing_summary(ep.sensing)} if ep.sensing is not None else {}),
+        **({"physics_bound": _physics_bound(ep)} if physics_bound else {}),
     }
+
+
+def _physics_bound(ep: Episode) -> dict:
+    """The throw's bound from the ball's state at t = 0 and the arm at rest at its start."""
+    from paddlecatch.planning.physics_bound import summary_block
+
+    return summary_block(ep.system, ep.scenario.initial_state(), ep.system.q_start)
 
 
 def sensing_summary(record) -> dict:

@@ -54,11 +54,28 @@ def format_summary(s: dict, out: Path | None = None) -> str:
                      f"gated), {sensing['plans']} plans ({sensing['plans_adopted']} adopted"
                      + (f", the first at t = {first:.3f} s" if first is not None else "")
                      + f"){err_text}")
+    bound = s.get("physics_bound")
+    if bound:
+        lines.append(f"physics     {_bound_text(bound)}")
     usage = "   ".join(f"{k} {v['ratio']:.2f}x ({v['joint'][-6:]})" for k, v in s["limits"].items())
     lines.append(f"limits      vs Franka: {usage}")
     if out is not None:
         lines.append(f"files       {out}/")
     return "\n".join(lines)
+
+
+def _bound_text(b: dict) -> str:
+    """``summary.json``'s ``physics_bound`` in words."""
+    ms = f" ({1e3 * b['elapsed_s']:.0f} ms)"
+    if b["best_normal_speed_m_s"] is None:
+        return f"no motion within Franka's limits reaches the ball: {b['reason']}{ms}"
+    limits, allows = b["thresholds_m_s"], b["allows"]
+    verdict = ("a catch in one contact" if allows["one_contact"] else
+               "a catch after a bounce" if allows["catch_again"] else
+               f"more than the {limits['catch_again']:.1f} m/s a bounce may leave")
+    return (f"within Franka's limits the least relative normal speed at contact is "
+            f"{b['best_normal_speed_m_s']:.2f} m/s (of {b['full_normal_speed_m_s']:.2f}, "
+            f"t = {b['t_contact_s']:.3f} s): {verdict}{ms}")
 
 
 def _t(value) -> str:

@@ -268,8 +268,9 @@ def physics_bound(system: CatchSystem, ball, q0: np.ndarray | None = None,
     if not best.reached:
         return _no_bound("no intercept candidate is reachable in time, even at rest "
                          f"({len(cands)} looked at)", len(cands), t0)
-    return PhysicsBound(best.value, best.full, best.t_c, best.share, best.mode, best.blend,
-                        len(cands), len(best.reached), "", time.perf_counter() - t0)
+    return PhysicsBound(float(best.value), float(best.full), float(best.t_c), float(best.share),
+                        best.mode, float(best.blend), len(cands), len(best.reached), "",
+                        time.perf_counter() - t0)
 
 
 def _normals(n_catch: np.ndarray, n_start: np.ndarray, blend: float) -> np.ndarray:
@@ -311,5 +312,24 @@ def _search_candidate(system, reach: _Reach, cfg: PhysicsBoundConfig, best: _Bes
             best.blend = blend
 
 
+def thresholds(system: CatchSystem) -> dict[str, float]:
+    """What a bound allows [m/s]: ``catch_again`` - a relative normal speed at most the
+    planner's ``max_partial_mismatch`` (the most a partial match may leave for a second
+    catch after the rebound); ``one_contact`` - at most the stickiness (the face absorbs
+    it: a catch without a bounce)."""
+    return {"catch_again": float(system.planner.max_partial_mismatch),
+            "one_contact": float(system.physics.stickiness)}
+
+
+def summary_block(system: CatchSystem, ball, q0: np.ndarray | None = None,
+                  config: PhysicsBoundConfig | None = None) -> dict:
+    """``summary.json``'s ``physics_bound``: :meth:`PhysicsBound.as_dict`, the
+    :func:`thresholds` and whether the bound is within each."""
+    bound = physics_bound(system, ball, q0, config)
+    limits = thresholds(system)
+    return {**bound.as_dict(), "thresholds_m_s": limits,
+            "allows": {name: bound.allows(value) for name, value in limits.items()}}
+
+
 __all__ = ["BOUND_METHOD", "PhysicsBound", "PhysicsBoundConfig", "contact_joint_velocity",
-           "limit_bounds", "physics_bound"]
+           "limit_bounds", "physics_bound", "summary_block", "thresholds"]
