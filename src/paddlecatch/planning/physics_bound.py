@@ -5,18 +5,22 @@ module bounds, over the intercept candidates along the ball's predicted path
 (:func:`paddlecatch.planning.candidates.make_candidates`, the planner's
 workspace rules), the least relative **normal** speed at contact [m/s]:
 
-    u_n = (1 - s*) |v_ball . n_c|,
+    u_n = (1 - s*) |v_ball . n|,
 
-where n_c is the candidate's catching normal (the one stage 2 starts pushing
-along, :func:`paddlecatch.control.references.contact_normal`) and s* the largest
-share s in [0, 1] of the ball's normal velocity the paddle can meet it with.
+where n is a face normal a catch may meet the ball with - between the candidate's
+catching normal n_c (the one stage 2 starts pushing along,
+:func:`paddlecatch.control.references.contact_normal`) and the start pose's face
+normal n_0, as the planner's partial matches lean - and s* the largest share s in
+[0, 1] of the ball's velocity the paddle can meet it with.
 
-For each candidate (t_c, p_c, v_ball, n_c), every ``candidate_stride``-th:
+For each candidate (t_c, p_c, v_ball), every ``candidate_stride``-th, and each normal n:
 
-1. **q_c** - the planner's 5-DOF inverse kinematics at the intercept
-   (:func:`paddlecatch.planning.joint_targets.intercept_states`, seeded at q0);
-2. for a share s, the paddle's velocity at contact u(s) - either ``s (v_ball . n_c)
-   n_c`` (the normal part only; a tangential slip stays, which stage 2 takes up)
+1. **q_c** - the planner's 5-DOF inverse kinematics at the intercept, the face's
+   centre at p_c - n (r + h/2) with normal n
+   (:func:`paddlecatch.planning.joint_targets.intercept_states`, seeded at q0, then at
+   each candidate's solution at the previous normal);
+2. for a share s, the paddle's velocity at contact u(s) - either ``s (v_ball . n)
+   n`` (the normal part only; a tangential slip stays, which stage 2 takes up)
    or ``s v_ball`` (the whole velocity scaled, as the planner's partial match) - and
    the face not turning (the two angular rates about axes in the face zero, the
    spin about the normal free); the joint velocity is the least one in Franka's
@@ -26,8 +30,13 @@ For each candidate (t_c, p_c, v_ball, n_c), every ``candidate_stride``-th:
    (q_c, dq_c(s), 0), within Franka's full velocity, acceleration and jerk limits
    (``limit_share`` of them) and the position range at the target, is at most t_c
    (:class:`paddlecatch.planning.joint_motion.TimeOptimal`);
-4. s* by a grid of ``grid_points`` shares, then ``bisection_steps`` halvings between
-   the largest reachable one and the next.
+4. s* by a grid of ``grid_points`` shares (up to the share at which a joint reaches
+   its speed limit), from the top down to the first reachable one, then
+   ``bisection_steps`` halvings between it and the grid share above it. Every share
+   is asked: reachability is not monotone in s (arriving with some speed along the
+   ball's path can take less time than arriving at rest);
+5. over the face normals ``normal_blends`` between n_c and the start pose's normal
+   (the planner's partial-match normals), the least u_n of all.
 
 **What makes it a bound, and what keeps it an estimate.** It is permissive where
 the planner is strict: Franka's full limits (the planner keeps 90 %), the position
@@ -37,11 +46,13 @@ planning latency, and only the normal part of the velocity to match. It is an
 estimate where a motion could do better than the one looked at: one IK branch per
 candidate (the tracker's, pulled toward the start pose), the limit-weighted
 least-norm joint velocity (the null space is not searched), zero acceleration and
-angular velocity at contact, candidates ``candidate_stride`` ms apart, s found
-assuming reachability falls with s between grid points, and the face normal held
-at the catching normal n_c (a face tilted further leaves less normal speed and
-more slip than stage 2 is built to take up). So: ``best_normal_speed_m_s`` is a
-bound over these motions (:data:`BOUND_METHOD`), not over all motions.
+angular velocity at contact, candidates ``candidate_stride`` ms apart, s found on a
+grid and by bisection (assuming reachability falls with s between two grid shares),
+and the face normals restricted to the blends of n_c and n_0 (a face tilted further
+leaves less normal speed and more slip than stage 2 is built to take up). So:
+``best_normal_speed_m_s`` is the least over these motions (:data:`BOUND_METHOD`) - a
+bound on what the planner, whose motions are among the ones allowed, can reach
+(tested on its own plans), but not a proof over every motion the limits allow.
 """
 
 from __future__ import annotations
@@ -50,19 +61,22 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from ruckig import Result, Ruckig, RuckigError, Trajectory
 
 from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.control.references import BallStopReference
 from paddlecatch.exceptions import ConfigError
 from paddlecatch.planning.candidates import make_candidates
-from paddlecatch.planning.joint_motion import JointState, MotionBounds, TimeOptimal
+from paddlecatch.planning.joint_motion import DOFS, JointState, MotionBounds, TimeOptimal
 from paddlecatch.planning.joint_targets import intercept_states
 from paddlecatch.planning.system import CatchSystem
 
-BOUND_METHOD = ("ruckig time-optimal from rest at q0 within Franka's limits, per candidate: "
-                "planner IK, least-norm joint velocity, zero arrival acceleration, "
-                "catching normal, largest reachable share of the normal velocity")
+BOUND_METHOD = ("ruckig time-optimal from rest at q0 within Franka's full limits, per "
+                "candidate and face normal (catching to start-pose blends): planner IK, "
+                "limit-weighted least-norm joint velocity, zero arrival acceleration, "
+                "largest reachable share of the ball's velocity (grid + bisection)")
 VELOCITY_MODES = ("normal", "velocity")  # PhysicsBoundConfig.velocity_modes
+_GENERATOR = Ruckig(DOFS)
 
 
 @dataclass(frozen=True)
@@ -73,22 +87,24 @@ class PhysicsBoundConfig:
         candidate_stride: every this many candidates (1 ms apart on the path) [-].
         grid_points: shares s of the ball's velocity tried first, evenly over [0, 1] [-].
         bisection_steps: halvings of s between the largest reachable grid share and the
-            next [-] (8 after a grid of 6: s to 1/1280).
+            next [-] (6 after a grid of 5: s to 1/256).
         limit_share: the fraction of Franka's velocity, acceleration and jerk limits a
             motion may use [-] (1: the limits themselves; the planner keeps 0.9).
         velocity_modes: the paddle's contact velocity: ``normal`` (s times the ball's
             normal velocity) and / or ``velocity`` (s times its whole velocity).
         normal_blends: the face normals tried, each ``normalize(b n_c + (1 - b) n_0)``
             between the catching normal n_c (b = 1) and the start pose's face normal n_0
-            (b = 0): the normals the planner's partial matches lean through [-].
+            (b = 0): the normals the planner's partial matches lean through (its match
+            levels) [-]. The start pose's first: its low bounds let the shares that
+            cannot beat them go unasked.
     """
 
     candidate_stride: int = 4
-    grid_points: int = 6
-    bisection_steps: int = 8
+    grid_points: int = 5
+    bisection_steps: int = 6
     limit_share: float = 1.0
     velocity_modes: tuple[str, ...] = VELOCITY_MODES
-    normal_blends: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)
+    normal_blends: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 
     def __post_init__(self) -> None:
         for name in ("candidate_stride", "grid_points"):
@@ -119,12 +135,11 @@ class PhysicsBound:
     Attributes:
         best_normal_speed_m_s: the least relative normal speed at contact any motion
             looked at reaches [m/s] (inf: none reaches any candidate in time).
-        full_normal_speed_m_s: the ball's normal speed at that candidate [m/s] (the
-            least over the candidates reached at all when none is); NaN: no candidate.
+        full_normal_speed_m_s: the ball's normal speed at that candidate [m/s] (NaN: none).
         t_contact_s: that candidate's time [s] (NaN: none).
         speed_share: s* there [-]; velocity_mode: the mode that reached it ("" none).
         normal_blend: the face normal's blend there (1: the catching normal) [-].
-        n_candidates: the candidates on the path; n_reached: those reachable at rest.
+        n_candidates: the candidates looked at (every ``candidate_stride``-th).
         reason: "" when a candidate is reachable, else why none is.
         elapsed_s: the wall time of the computation [s].
         bound_method: how it was computed (:data:`BOUND_METHOD`).
@@ -137,7 +152,6 @@ class PhysicsBound:
     velocity_mode: str
     normal_blend: float
     n_candidates: int
-    n_reached: int
     reason: str
     elapsed_s: float
     bound_method: str = BOUND_METHOD
@@ -163,51 +177,78 @@ def limit_bounds(system: CatchSystem, share: float) -> MotionBounds:
                         share * lim.dq_max, share * lim.ddq_max, share * lim.dddq_max)
 
 
-def contact_joint_velocity(J_world_tip: np.ndarray, n_world: np.ndarray, u_world: np.ndarray,
-                           dq_max: np.ndarray) -> np.ndarray:
-    """(7,) the least joint velocity, in units of ``dq_max`` [rad/s], that moves the tip at
-    ``u_world`` [m/s] with no angular rate about the two axes in the face (normal
-    ``n_world``): dq = D (A D)^+ [u; 0; 0], A the tip Jacobian's linear rows and the
-    angular ones projected on the face's axes, D = diag(dq_max)."""
-    e1 = np.cross(n_world, [1.0, 0.0, 0.0] if abs(n_world[0]) < 0.9 else [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(n_world, e1)
-    A = np.vstack([J_world_tip[:3], e1 @ J_world_tip[3:], e2 @ J_world_tip[3:]])
-    y = np.linalg.pinv(A * dq_max[None], rcond=1e-8) @ np.concatenate([u_world, [0.0, 0.0]])
-    return dq_max * y
+def contact_joint_velocity(J_world_tip: np.ndarray, R_world_face: np.ndarray,
+                           u_world: np.ndarray, dq_max: np.ndarray) -> np.ndarray:
+    """(K, 7) the least joint velocities, in units of ``dq_max`` [rad/s], that move the tip
+    at each of ``u_world`` (K, 3) [m/s] with no angular rate about the face's own x and y
+    axes (``R_world_face``'s first two columns; the spin about its normal free):
+    dq = D (A D)^+ [u; 0; 0], A the tip Jacobian's linear rows over its angular ones
+    projected on those axes, D = diag(dq_max); (A D)^+ = (A D)^T ((A D)(A D)^T)^-1."""
+    A = np.vstack([J_world_tip[:3], R_world_face[:, :2].T @ J_world_tip[3:]]) * dq_max[None]
+    rhs = np.zeros((5, len(u_world)))
+    rhs[:3] = np.asarray(u_world, float).T
+    try:
+        y = A.T @ np.linalg.solve(A @ A.T, rhs)
+    except np.linalg.LinAlgError:  # a singular pose: the pseudo-inverse's least squares
+        y = np.linalg.pinv(A, rcond=1e-8) @ rhs
+    return (dq_max[:, None] * y).T
 
 
 class _Reach:
-    """Whether the arm reaches a candidate's pose with a given contact velocity in time."""
+    """Whether the arm, at rest at q0, reaches a candidate's pose with a given contact
+    velocity in time: Ruckig's time-optimal duration
+    (:meth:`paddlecatch.planning.joint_motion.TimeOptimal.duration`, the same
+    calculation with its input kept between calls: only the target velocity changes
+    from one share to the next)."""
 
     def __init__(self, system: CatchSystem, q0: np.ndarray, share: float) -> None:
         self.bounds = limit_bounds(system, share)
-        self.generator = TimeOptimal(JointState.at_rest(q0), self.bounds)
+        self.q0 = q0
+        self._input = TimeOptimal(JointState.at_rest(q0), self.bounds)._input
+        self._input.target_acceleration = [0.0] * DOFS
+        self._traj = Trajectory(DOFS)
+        self._target: np.ndarray | None = None
 
     def __call__(self, q_c: np.ndarray, dq_unit: np.ndarray, s: float, t_c: float) -> bool:
+        b = self.bounds
         dq = s * dq_unit
-        if np.any(np.abs(dq) > self.bounds.dq_max):
+        if np.any(np.abs(dq) > b.dq_max):
             return False
-        zero = np.zeros_like(dq)
-        return self.generator.duration(JointState(q_c, dq, zero)) <= t_c
+        if self._target is not q_c:
+            if np.any(q_c < b.q_min) or np.any(q_c > b.q_max):
+                return False
+            self._input.target_position, self._target = q_c.tolist(), q_c
+        self._input.target_velocity = dq.tolist()
+        try:
+            result = _GENERATOR.calculate(self._input, self._traj)
+        except RuckigError:
+            return False
+        return result == Result.Working and self._traj.duration <= t_c
+
+    def hopeless(self, q_c: np.ndarray, t_c: float) -> bool:
+        """Whether no motion from rest reaches ``q_c`` by ``t_c`` at any velocity: some joint
+        cannot cover its travel d even at its speed limit, d / dq_max, or accelerating at
+        its limit all the way, sqrt(2 d / ddq_max)."""
+        b, d = self.bounds, np.abs(q_c - self.q0)
+        return bool(np.max(np.maximum(d / b.dq_max, np.sqrt(2.0 * d / b.ddq_max))) > t_c)
 
 
-def _largest_share(reach: _Reach, q_c, dq_unit, t_c, cfg: PhysicsBoundConfig,
-                   floor: float = 0.0) -> float | None:
-    """s* of one candidate and mode (s = 0 known reachable), or None when ``floor`` (the
-    share it needs to beat the best so far) is not reachable: the grid from ``floor``,
-    then bisection between the largest reachable share and the next."""
-    if floor > 0.0 and not reach(q_c, dq_unit, floor, t_c):
-        return None
-    grid = np.linspace(floor, 1.0, cfg.grid_points)
-    lo = floor
-    for s in grid[1:]:
-        if not reach(q_c, dq_unit, float(s), t_c):
+def _largest_share(reach: _Reach, q_c, dq_unit, t_c, cfg: PhysicsBoundConfig, floor: float,
+                   cap: float) -> float | None:
+    """The largest reachable share in [floor, cap] of one candidate and mode, or None
+    when no share there is reachable: the grid from ``cap`` down to the first reachable
+    share, then bisection between it and the grid share above it (reachability is not
+    monotone in s - arriving with some speed along the ball's path can take less time
+    than arriving at rest - so every grid share is asked)."""
+    grid = np.linspace(floor, cap, cfg.grid_points)
+    for k in range(len(grid) - 1, -1, -1):
+        if reach(q_c, dq_unit, float(grid[k]), t_c):
             break
-        lo = float(s)
     else:
-        return 1.0
-    hi = lo + (grid[1] - grid[0])
+        return None
+    if k == len(grid) - 1:
+        return float(grid[k])
+    lo, hi = float(grid[k]), float(grid[k + 1])
     for _ in range(cfg.bisection_steps):
         mid = 0.5 * (lo + hi)
         if reach(q_c, dq_unit, mid, t_c):
@@ -217,8 +258,8 @@ def _largest_share(reach: _Reach, q_c, dq_unit, t_c, cfg: PhysicsBoundConfig,
     return lo
 
 
-def _no_bound(reason: str, n_candidates: int, t0: float, full: float = np.nan) -> PhysicsBound:
-    return PhysicsBound(np.inf, full, np.nan, np.nan, "", np.nan, n_candidates, 0, reason,
+def _no_bound(reason: str, n_candidates: int, t0: float) -> PhysicsBound:
+    return PhysicsBound(np.inf, np.nan, np.nan, np.nan, "", np.nan, n_candidates, reason,
                         time.perf_counter() - t0)
 
 
@@ -265,12 +306,11 @@ def physics_bound(system: CatchSystem, ball, q0: np.ndarray | None = None,
                 break
         if best.value <= 0.0:
             break
-    if not best.reached:
-        return _no_bound("no intercept candidate is reachable in time, even at rest "
+    if not np.isfinite(best.value):
+        return _no_bound("no intercept candidate is reachable in time within the limits "
                          f"({len(cands)} looked at)", len(cands), t0)
     return PhysicsBound(float(best.value), float(best.full), float(best.t_c), float(best.share),
-                        best.mode, float(best.blend), len(cands), len(best.reached), "",
-                        time.perf_counter() - t0)
+                        best.mode, float(best.blend), len(cands), "", time.perf_counter() - t0)
 
 
 def _normals(n_catch: np.ndarray, n_start: np.ndarray, blend: float) -> np.ndarray:
@@ -286,30 +326,31 @@ class _Best:
     def __init__(self) -> None:
         self.value, self.full, self.t_c, self.share = np.inf, np.nan, np.nan, np.nan
         self.mode, self.blend = "", np.nan
-        self.reached: set[float] = set()  # candidate times reachable at rest
 
 
 def _search_candidate(system, reach: _Reach, cfg: PhysicsBoundConfig, best: _Best, q_c, n, v_ball,
                       v_n: float, t_c: float, face: float, blend: float) -> None:
-    """One candidate at one normal: s* of each velocity mode, into ``best``."""
-    if not reach(q_c, np.zeros(7), 0.0, t_c):
-        return  # not even at rest in time
-    best.reached.add(round(t_c, 6))
-    if v_n < best.value:  # s = 0
-        best.value, best.full, best.t_c, best.share, best.blend = v_n, v_n, t_c, 0.0, blend
-        best.mode = cfg.velocity_modes[0]
-    J = system.arm_at(q_c, face).J_world_tip[0]
-    for mode in cfg.velocity_modes:
-        u = -v_n * n if mode == "normal" else v_ball
-        dq_unit = contact_joint_velocity(J, n, u, reach.bounds.dq_max)
-        floor = max(0.0, 1.0 - best.value / v_n) if np.isfinite(best.value) else 0.0
-        s = _largest_share(reach, q_c, dq_unit, t_c, cfg, floor)
+    """One candidate at one normal: s* of each velocity mode, into ``best`` (shares that
+    cannot beat the best so far are not asked)."""
+    b = reach.bounds
+    if reach.hopeless(q_c, t_c):
+        return
+    arm = system.arm_at(q_c, face)
+    u = np.array([-v_n * n if mode == "normal" else v_ball for mode in cfg.velocity_modes])
+    dq_units = contact_joint_velocity(arm.J_world_tip[0], arm.R_world_face[0], u, b.dq_max)
+    floor = max(0.0, 1.0 - best.value / v_n) if np.isfinite(best.value) else 0.0
+    for mode, dq_unit in zip(cfg.velocity_modes, dq_units):
+        cap = min(1.0, float(np.min(b.dq_max / np.maximum(np.abs(dq_unit), 1e-12))))
+        if cap < floor:
+            continue
+        s = _largest_share(reach, q_c, dq_unit, t_c, cfg, floor, cap)
         if s is None:
-            continue  # it cannot beat the best so far
+            continue
         value = (1.0 - s) * v_n
         if value < best.value:
             best.value, best.full, best.t_c, best.share, best.mode = value, v_n, t_c, s, mode
             best.blend = blend
+            floor = max(0.0, 1.0 - best.value / v_n)
 
 
 def thresholds(system: CatchSystem) -> dict[str, float]:
