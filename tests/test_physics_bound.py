@@ -3,6 +3,7 @@ a ball the arm never meets, a fast throw, monotonicity in speed, and the real-ti
 planner's own plans as upper bounds on it."""
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -107,17 +108,21 @@ def test_faster_version_of_a_throw_is_never_bounded_lower(weightless, direction,
     bounds = [physics_bound(weightless, BallState.at(start, k * d)).best_normal_speed_m_s
               for k in speeds]
     assert all(np.isfinite(bounds)), bounds
-    assert all(b1 <= b2 + 1e-6 for b1, b2 in zip(bounds, bounds[1:])), bounds
+    assert all(b1 <= b2 + 1e-6 for b1, b2 in itertools.pairwise(bounds)), bounds
     assert bounds[-1] > bounds[0] + 0.5
 
 
-@pytest.mark.parametrize("family, start, seeds", [("gentle", None, range(6)),
-                                                  ("toss", "paddle-up", range(24))])
-def test_never_above_the_planners_own_plan(panda_system, family, start, seeds):
+@pytest.mark.parametrize("stage1, family, start, seeds", [
+    ("cartesian", "gentle", None, range(6)), ("cartesian", "toss", "paddle-up", range(24)),
+    ("joint", "gentle", None, range(16)), ("joint", "toss", "ready", range(12))])
+def test_never_above_the_planners_own_plan(panda_system, stage1, family, start, seeds):
     """The real-time planner's plans move within the limits, so the relative normal speed
     a plan leaves, (1 - match) |v_ball . n_c|, is an upper bound on the least: the
     bound is never above it (the throws with a plan: all the gentle lobs, tosses 8 and
-    22 from paddle-up)."""
+    22 from paddle-up; with the joint stage 1, whose intercept states the bound asks
+    too - without them 71 of 200 gentle lobs were bounded above its plan)."""
+    planner = dataclasses.replace(panda_system.planner, stage1=stage1)
+    panda_system = dataclasses.replace(panda_system, planner=planner)
     compared = 0
     for seed in seeds:
         scenario = from_start(draw_throw(family, seed, ()), start)
@@ -158,3 +163,40 @@ def test_thresholds_are_the_planners_cap_and_the_stickiness(panda_system):
 def test_config_rejects_bad_values(field, value):
     with pytest.raises(ConfigError, match=field):
         PhysicsBoundConfig(**{field: value})
+
+
+def test_panda_summary_says_what_physics_allows(panda_system):
+    """``summary.json`` of a panda run carries the bound of its throw (short-drop, from
+    paddle-up: the planner's partial match leaves more than it), in the run's text too;
+    an ideal run's does not."""
+    from paddlecatch.ball.scenarios import get_scenario
+    from paddlecatch.episode import run_episode
+    from paddlecatch.outcome import summarize
+    from paddlecatch.report import format_summary
+
+    episode = run_episode(panda_system, get_scenario("short-drop"))
+    summary = summarize(episode)
+    block = summary["physics_bound"]
+    plan = episode.plan.plan
+    planned = (1.0 - plan.match) * abs(float(plan.v_ball @ plan.n_c))
+    assert block["best_normal_speed_m_s"] <= planned + 1e-6
+    assert block["thresholds_m_s"] == thresholds(panda_system)
+    assert block["allows"]["catch_again"] == (block["best_normal_speed_m_s"] <= 1.5)
+    assert "physics" in format_summary(summary)
+    assert "physics_bound" not in summarize(episode, physics_bound=False)
+
+
+def test_eval_report_counts_the_throws_the_bound_allows(panda_system):
+    """report.json's block: allowed at each threshold, caught among them, caught beyond."""
+    from paddlecatch.eval_worker import WorkerSetup
+    from paddlecatch.evaluate import format_physics_bound_block, physics_bound_block
+
+    results = [{"outcome": o, "physics_bound": b, "physics_bound_ms": 10.0}
+               for o, b in (("caught", 0.0), ("caught", 1.2), ("infeasible", 0.05),
+                            ("infeasible", None), ("caught", 2.0), ("dropped", 1.4))]
+    block = physics_bound_block(results, WorkerSetup(robot="panda"))
+    assert block["catch_again"] == {"allowed": 4, "caught": 2}
+    assert block["one_contact"] == {"allowed": 2, "caught": 1}
+    assert block["reached"] == pytest.approx(0.5, abs=1e-12)
+    assert block["caught_beyond"] == 1 and block["unreachable"] == 1
+    assert "caught 2 of the 4" in "\n".join(format_physics_bound_block(block, len(results)))

@@ -343,13 +343,13 @@ def format_report(r: dict) -> str:
 def format_physics_bound_block(b: dict, n: int) -> list[str]:
     """Lines of the report's physics-bound block."""
     limits, again, one = b["thresholds_m_s"], b["catch_again"], b["one_contact"]
-    lines = [f"physics bound (least relative normal speed within Franka's limits): "
-             f"{again['allowed']} of {n} throws at most {limits['catch_again']:g} m/s "
-             f"(caught after a bounce), {one['allowed']} at most {limits['one_contact']:g} m/s "
-             f"(one contact); {b['unreachable']} not reachable in time at all",
-             f"the planner caught {again['caught']} of the {again['allowed']} it allows "
-             f"({_share(b['reached'])}), {one['caught']} of the {one['allowed']} one-contact ones"
-             f"; caught beyond the bound: {b['caught_beyond']}"]
+    lines = [(f"physics bound (least relative normal speed within Franka's limits): "
+              f"{again['allowed']} of {n} throws at most {limits['catch_again']:g} m/s "
+              f"(caught after a bounce), {one['allowed']} at most {limits['one_contact']:g} "
+              f"m/s (one contact); {b['unreachable']} not reachable in time at all"),
+             (f"the planner caught {again['caught']} of the {again['allowed']} it allows "
+              f"({_share(b['reached'])}), {one['caught']} of the {one['allowed']} one-contact "
+              f"ones; caught beyond the bound: {b['caught_beyond']}")]
     if b["ms"]:
         lines.append(f"bound time per throw: median {b['ms']['median']:.0f} ms, "
                      f"p95 {b['ms']['p95']:.0f} ms")

@@ -25,9 +25,13 @@ For each candidate (t_c, p_c, v_ball), every ``candidate_stride``-th, and each n
    the face not turning (the two angular rates about axes in the face zero, the
    spin about the normal free); the joint velocity is the least one in Franka's
    velocity units, dq_c = D (J D)^+ [u; 0; 0] with D = diag(dq_max) (it minimises
-   sum (dq_i / dq_max_i)^2), the arrival acceleration zero;
+   sum (dq_i / dq_max_i)^2), the arrival acceleration zero; and the joint planner's
+   own intercept state at match s = the normal's blend (the planner couples the two:
+   its stage-2 or follow-through controller's dq and ddq at contact,
+   :mod:`paddlecatch.planning.joint_search`) - without it 71 of 200 gentle lobs were
+   bounded above the joint planner's own plans, whose arrival acceleration helps;
 3. s is reachable iff Ruckig's time-optimal duration from rest at q0 to
-   (q_c, dq_c(s), 0), within Franka's full velocity, acceleration and jerk limits
+   (q_c, dq_c(s), ddq_c(s)), within Franka's full velocity, acceleration and jerk limits
    (``limit_share`` of them) and the position range at the target, is at most t_c
    (:class:`paddlecatch.planning.joint_motion.TimeOptimal`);
 4. s* by a grid of ``grid_points`` shares (up to the share at which a joint reaches
@@ -45,8 +49,8 @@ it), nothing after contact (no stage 2, no tracking, no collision of the body), 
 planning latency, and only the normal part of the velocity to match. It is an
 estimate where a motion could do better than the one looked at: one IK branch per
 candidate (the tracker's, pulled toward the start pose), the limit-weighted
-least-norm joint velocity (the null space is not searched), zero acceleration and
-angular velocity at contact, candidates ``candidate_stride`` ms apart, s found on a
+least-norm joint velocity or the planner's own (the null space is not searched),
+zero or the planner's acceleration and no tilt rate at contact, candidates ``candidate_stride`` ms apart, s found on a
 grid and by bisection (assuming reachability falls with s between two grid shares),
 and the face normals restricted to the blends of n_c and n_0 (a face tilted further
 leaves less normal speed and more slip than stage 2 is built to take up). So:
@@ -72,10 +76,11 @@ from paddlecatch.planning.joint_targets import intercept_states
 from paddlecatch.planning.system import CatchSystem
 
 BOUND_METHOD = ("ruckig time-optimal from rest at q0 within Franka's full limits, per "
-                "candidate and face normal (catching to start-pose blends): planner IK, "
-                "limit-weighted least-norm joint velocity, zero arrival acceleration, "
+                "candidate and face normal (catching to start-pose blends): planner IK; "
+                "the joint planner's intercept state at match = blend, or the "
+                "limit-weighted least-norm joint velocity at zero acceleration for the "
                 "largest reachable share of the ball's velocity (grid + bisection)")
-VELOCITY_MODES = ("normal", "velocity")  # PhysicsBoundConfig.velocity_modes
+VELOCITY_MODES = ("planner", "normal", "velocity")  # PhysicsBoundConfig.velocity_modes
 _GENERATOR = Ruckig(DOFS)
 
 
@@ -90,8 +95,11 @@ class PhysicsBoundConfig:
             next [-] (6 after a grid of 5: s to 1/256).
         limit_share: the fraction of Franka's velocity, acceleration and jerk limits a
             motion may use [-] (1: the limits themselves; the planner keeps 0.9).
-        velocity_modes: the paddle's contact velocity: ``normal`` (s times the ball's
-            normal velocity) and / or ``velocity`` (s times its whole velocity).
+        velocity_modes: the arm's state at contact: ``planner`` (the joint planner's own
+            intercept state at match s = the normal's blend: the stage-2 or follow-through
+            controller's joint velocity and acceleration), ``normal`` (the least joint
+            velocity for s times the ball's normal velocity) and / or ``velocity`` (for s
+            times its whole velocity), the last two at zero acceleration.
         normal_blends: the face normals tried, each ``normalize(b n_c + (1 - b) n_0)``
             between the catching normal n_c (b = 1) and the start pose's face normal n_0
             (b = 0): the normals the planner's partial matches lean through (its match
@@ -225,6 +233,18 @@ class _Reach:
             return False
         return result == Result.Working and self._traj.duration <= t_c
 
+    def state(self, q_c: np.ndarray, dq_c: np.ndarray, ddq_c: np.ndarray, t_c: float) -> bool:
+        """Whether Ruckig reaches (q_c, dq_c, ddq_c) by ``t_c`` [s] (:meth:`__call__` with
+        the target's own acceleration)."""
+        b = self.bounds
+        if np.any(np.abs(dq_c) > b.dq_max) or np.any(np.abs(ddq_c) > b.ddq_max):
+            return False
+        self._input.target_acceleration = ddq_c.tolist()
+        try:
+            return self(q_c, dq_c, 1.0, t_c)
+        finally:
+            self._input.target_acceleration = [0.0] * DOFS
+
     def hopeless(self, q_c: np.ndarray, t_c: float) -> bool:
         """Whether no motion from rest reaches ``q_c`` by ``t_c`` at any velocity: some joint
         cannot cover its travel d even at its speed limit, d / dq_max, or accelerating at
@@ -299,6 +319,8 @@ def physics_bound(system: CatchSystem, ball, q0: np.ndarray | None = None,
                                   ref)
         seeds[states.ok] = states.q[states.ok]
         v_n = -np.einsum("ij,ij->i", cands.v_ball, n)  # > 0: the ball closes on the face
+        if "planner" in cfg.velocity_modes:
+            _search_planner_states(system, reach, best, cands, seeds, n, v_n, blend)
         for b in np.flatnonzero(states.ok & (v_n > 0.0)):
             _search_candidate(system, reach, cfg, best, states.q[b], n[b], cands.v_ball[b],
                               float(v_n[b]), float(cands.t_c[b]), float(cands.face[b]), blend)
@@ -311,6 +333,35 @@ def physics_bound(system: CatchSystem, ball, q0: np.ndarray | None = None,
                          f"({len(cands)} looked at)", len(cands), t0)
     return PhysicsBound(float(best.value), float(best.full), float(best.t_c), float(best.share),
                         best.mode, float(best.blend), len(cands), "", time.perf_counter() - t0)
+
+
+def _search_planner_states(system: CatchSystem, reach: _Reach, best: _Best, cands, seeds, n,
+                           v_n: np.ndarray, match: float) -> None:
+    """The joint planner's own intercept states at ``match`` (the ball's velocity and
+    acceleration scaled by it, the face normal ``n``; its stage-2 controller's, or after a
+    partial match the follow-through's, joint velocity and acceleration at contact,
+    :func:`~paddlecatch.planning.joint_targets.intercept_states`) that Ruckig reaches in
+    time within the bounds, into ``best``: (1 - match) |v_n| each."""
+    value = (1.0 - match) * v_n
+    rows = np.flatnonzero((v_n > 0.0) & (value < best.value) & ~np.isnan(seeds[:, 0]))
+    if not len(rows):
+        return
+    ref = BallStopReference(cands.t_c[rows], cands.slowdown[rows], cands.p_ball[rows],
+                            match * cands.v_ball[rows], match * cands.a_ball[rows], n[rows])
+    states = intercept_states(system, seeds[rows], cands.face[rows],
+                              cands.p_ball[rows] - system.standoff * n[rows], ref,
+                              follow_through=match < 1.0)
+    for k in np.argsort(value[rows], kind="stable"):
+        b = rows[k]
+        if not states.ok[k] or value[b] >= best.value:
+            continue
+        if reach.hopeless(states.q[k], float(cands.t_c[b])):
+            continue
+        if reach.state(states.q[k], states.dq[k], states.ddq[k], float(cands.t_c[b])):
+            best.value, best.full, best.t_c, best.share = float(value[b]), float(v_n[b]), \
+                float(cands.t_c[b]), match
+            best.mode, best.blend = "planner", match
+            return  # the rest leave more
 
 
 def _normals(n_catch: np.ndarray, n_start: np.ndarray, blend: float) -> np.ndarray:
@@ -336,10 +387,13 @@ def _search_candidate(system, reach: _Reach, cfg: PhysicsBoundConfig, best: _Bes
     if reach.hopeless(q_c, t_c):
         return
     arm = system.arm_at(q_c, face)
-    u = np.array([-v_n * n if mode == "normal" else v_ball for mode in cfg.velocity_modes])
+    modes = [mode for mode in cfg.velocity_modes if mode != "planner"]
+    if not modes:
+        return
+    u = np.array([-v_n * n if mode == "normal" else v_ball for mode in modes])
     dq_units = contact_joint_velocity(arm.J_world_tip[0], arm.R_world_face[0], u, b.dq_max)
     floor = max(0.0, 1.0 - best.value / v_n) if np.isfinite(best.value) else 0.0
-    for mode, dq_unit in zip(cfg.velocity_modes, dq_units):
+    for mode, dq_unit in zip(modes, dq_units):
         cap = min(1.0, float(np.min(b.dq_max / np.maximum(np.abs(dq_unit), 1e-12))))
         if cap < floor:
             continue
