@@ -23,6 +23,7 @@ from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.throw_family import draw_throw
 
 Q_UP = np.array(PADDLE_UP_POSE)
+ANY_SPEED = PhysicsBoundConfig(max_relative_speed_m_s=np.inf)  # no cap on the relative speed
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +67,7 @@ def test_drop_onto_the_face_is_bounded_by_gravity(up_system):
     when it reaches the waiting face, sqrt(2 g h), which meeting it there at rest leaves."""
     h, g = 0.3, up_system.physics.gravity
     ball = BallState.at(_contact_point(up_system) + [0.0, 0.0, h], np.zeros(3))
-    bound = physics_bound(up_system, ball)
+    bound = physics_bound(up_system, ball, config=ANY_SPEED)
     assert 0.05 < bound.best_normal_speed_m_s <= np.sqrt(2.0 * g * h) + 1e-6
     assert bound.full_normal_speed_m_s <= np.sqrt(2.0 * g * h) + 0.05
 
@@ -88,12 +89,32 @@ def test_fast_throw_keeps_nearly_its_whole_normal_speed(weightless):
     a known answer), and in the 0.12 s it takes the arm gathers under 15 % of it."""
     speed, p = 5.0, _contact_point(weightless)
     ball = BallState.at(p + [0.0, 0.0, 0.12 * speed], [0.0, 0.0, -speed])
-    bound = physics_bound(weightless, ball)
+    bound = physics_bound(weightless, ball, config=ANY_SPEED)
     assert bound.reason == ""
     assert bound.full_normal_speed_m_s == pytest.approx(speed, abs=1e-6)
     assert bound.speed_share < 0.15
     assert 0.85 * speed <= bound.best_normal_speed_m_s <= speed
-    assert not summary_block(weightless, ball)["allows"]["catch_again"]
+    capped = summary_block(weightless, ball)  # the default: at most 1.5 m/s relative speed
+    assert capped["best_normal_speed_m_s"] is None and "1.5 m/s" in capped["reason"]
+    assert not capped["allows"]["catch_again"]
+
+
+def test_a_grazing_face_does_not_count_beyond_the_planners_cap(up_system):
+    """A ball crossing the waiting level face at its apex at 2 m/s: its normal speed there
+    is nearly nil, but the slip is 2 m/s - more than the 1.5 m/s of relative speed a
+    contact may leave; at most 1.5 m/s the bound lies within it, any contact counted it
+    is about zero."""
+    t_apex, g = 0.3, up_system.physics.gravity
+    p_apex, v_across = _contact_point(up_system), np.array([-2.0, 0.0, 0.0])
+    p0 = p_apex - v_across * t_apex - np.array([0.0, 0.0, 0.5 * g * t_apex ** 2])
+    ball = BallState.at(p0, v_across + np.array([0.0, 0.0, g * t_apex]))
+    free = physics_bound(up_system, ball, config=ANY_SPEED)
+    assert free.best_normal_speed_m_s <= 0.05 and free.slip_m_s > 1.5
+    capped = physics_bound(up_system, ball)
+    if np.isfinite(capped.best_normal_speed_m_s):
+        total = np.hypot(capped.best_normal_speed_m_s, capped.slip_m_s)
+        assert total <= up_system.planner.max_partial_mismatch + 1e-6
+    assert capped.best_normal_speed_m_s >= free.best_normal_speed_m_s
 
 
 @pytest.mark.parametrize("direction, back_m, speeds", [
@@ -105,8 +126,8 @@ def test_faster_version_of_a_throw_is_never_bounded_lower(weightless, direction,
     speed, 1/k of the time - leaves at least as much normal speed."""
     d = np.array(direction) / np.linalg.norm(direction)
     start = _contact_point(weightless) - back_m * d
-    bounds = [physics_bound(weightless, BallState.at(start, k * d)).best_normal_speed_m_s
-              for k in speeds]
+    bounds = [physics_bound(weightless, BallState.at(start, k * d),
+                            config=ANY_SPEED).best_normal_speed_m_s for k in speeds]
     assert all(np.isfinite(bounds)), bounds
     assert all(b1 <= b2 + 1e-6 for b1, b2 in itertools.pairwise(bounds)), bounds
     assert bounds[-1] > bounds[0] + 0.5
@@ -159,7 +180,8 @@ def test_thresholds_are_the_planners_cap_and_the_stickiness(panda_system):
 @pytest.mark.parametrize("field, value", [("candidate_stride", 0), ("grid_points", 1),
                                           ("bisection_steps", -1), ("limit_share", 1.5),
                                           ("velocity_modes", ("sideways",)),
-                                          ("normal_blends", (1.2,))])
+                                          ("normal_blends", (1.2,)),
+                                          ("max_relative_speed_m_s", 0.0)])
 def test_config_rejects_bad_values(field, value):
     with pytest.raises(ConfigError, match=field):
         PhysicsBoundConfig(**{field: value})

@@ -40,7 +40,11 @@ For each candidate (t_c, p_c, v_ball), every ``candidate_stride``-th, and each n
    is asked: reachability is not monotone in s (arriving with some speed along the
    ball's path can take less time than arriving at rest);
 5. over the face normals ``normal_blends`` between n_c and the start pose's normal
-   (the planner's partial-match normals), the least u_n of all.
+   (the planner's partial-match normals), the least u_n of all among the contacts
+   that leave at most ``max_relative_speed_m_s`` of relative speed in all, the normal
+   part and the slip along the face (default: the planner's ``max_partial_mismatch``,
+   1.5 m/s - the most it offers; a face leaning far from the ball's velocity leaves
+   little normal speed but a slip no catch takes up).
 
 **What makes it a bound, and what keeps it an estimate.** It is permissive where
 the planner is strict: Franka's full limits (the planner keeps 90 %), the position
@@ -105,6 +109,11 @@ class PhysicsBoundConfig:
             (b = 0): the normals the planner's partial matches lean through (its match
             levels) [-]. The start pose's first: its low bounds let the shares that
             cannot beat them go unasked.
+        max_relative_speed_m_s: a contact counts only if it leaves at most this relative
+            speed in all, normal and slip along the face [m/s]; None (the default): the
+            planner's ``max_partial_mismatch`` (the most it offers: a rebound it can catch
+            again; a face leaning far from the ball's velocity leaves little normal speed
+            but a slip no catch takes up); inf: any.
     """
 
     candidate_stride: int = 4
@@ -113,6 +122,7 @@ class PhysicsBoundConfig:
     limit_share: float = 1.0
     velocity_modes: tuple[str, ...] = VELOCITY_MODES
     normal_blends: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+    max_relative_speed_m_s: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("candidate_stride", "grid_points"):
@@ -127,6 +137,9 @@ class PhysicsBoundConfig:
         if not 0.0 < self.limit_share <= 1.0:
             raise ConfigError("physics_bound.limit_share", f"got {self.limit_share!r}",
                               "(0, 1]")
+        if self.max_relative_speed_m_s is not None and not self.max_relative_speed_m_s > 0.0:
+            raise ConfigError("physics_bound.max_relative_speed_m_s",
+                              f"got {self.max_relative_speed_m_s!r}", "> 0 m/s, or None")
         if not self.normal_blends or any(not 0.0 <= b <= 1.0 for b in self.normal_blends):
             raise ConfigError("physics_bound.normal_blends", f"got {self.normal_blends!r}",
                               "values in [0, 1]")
@@ -146,6 +159,8 @@ class PhysicsBound:
         full_normal_speed_m_s: the ball's normal speed at that candidate [m/s] (NaN: none).
         t_contact_s: that candidate's time [s] (NaN: none).
         speed_share: s* there [-]; velocity_mode: the mode that reached it ("" none).
+        slip_m_s: the relative speed along the face that contact leaves [m/s] (a face
+            leaning toward the start pose's normal trades normal speed for slip).
         normal_blend: the face normal's blend there (1: the catching normal) [-].
         n_candidates: the candidates looked at (every ``candidate_stride``-th).
         reason: "" when a candidate is reachable, else why none is.
@@ -157,6 +172,7 @@ class PhysicsBound:
     full_normal_speed_m_s: float
     t_contact_s: float
     speed_share: float
+    slip_m_s: float
     velocity_mode: str
     normal_blend: float
     n_candidates: int
@@ -279,7 +295,7 @@ def _largest_share(reach: _Reach, q_c, dq_unit, t_c, cfg: PhysicsBoundConfig, fl
 
 
 def _no_bound(reason: str, n_candidates: int, t0: float) -> PhysicsBound:
-    return PhysicsBound(np.inf, np.nan, np.nan, np.nan, "", np.nan, n_candidates, reason,
+    return PhysicsBound(np.inf, np.nan, np.nan, np.nan, np.nan, "", np.nan, n_candidates, reason,
                         time.perf_counter() - t0)
 
 
@@ -309,6 +325,8 @@ def physics_bound(system: CatchSystem, ball, q0: np.ndarray | None = None,
     cands = cands.take(np.arange(0, len(cands), cfg.candidate_stride))
     reach = _Reach(system, q0, cfg.limit_share)
     best = _Best()
+    max_relative = (system.planner.max_partial_mismatch if cfg.max_relative_speed_m_s is None
+                    else cfg.max_relative_speed_m_s)
     seeds = np.full((len(cands), 7), np.nan)
     seeds[0] = q0
     for blend in cfg.normal_blends:
@@ -320,30 +338,37 @@ def physics_bound(system: CatchSystem, ball, q0: np.ndarray | None = None,
         seeds[states.ok] = states.q[states.ok]
         v_n = -np.einsum("ij,ij->i", cands.v_ball, n)  # > 0: the ball closes on the face
         if "planner" in cfg.velocity_modes:
-            _search_planner_states(system, reach, best, cands, seeds, n, v_n, blend)
+            _search_planner_states(system, reach, best, cands, seeds, n, v_n, blend,
+                                   max_relative)
         for b in np.flatnonzero(states.ok & (v_n > 0.0)):
             _search_candidate(system, reach, cfg, best, states.q[b], n[b], cands.v_ball[b],
-                              float(v_n[b]), float(cands.t_c[b]), float(cands.face[b]), blend)
+                              float(v_n[b]), float(cands.t_c[b]), float(cands.face[b]), blend,
+                              max_relative)
             if best.value <= 0.0:
                 break
         if best.value <= 0.0:
             break
     if not np.isfinite(best.value):
-        return _no_bound("no intercept candidate is reachable in time within the limits "
-                         f"({len(cands)} looked at)", len(cands), t0)
+        return _no_bound("no motion within the limits meets the ball in time leaving at most "
+                         f"{max_relative:g} m/s of relative speed ({len(cands)} intercepts "
+                         "looked at)", len(cands), t0)
     return PhysicsBound(float(best.value), float(best.full), float(best.t_c), float(best.share),
-                        best.mode, float(best.blend), len(cands), "", time.perf_counter() - t0)
+                        float(best.slip), best.mode, float(best.blend), len(cands), "",
+                        time.perf_counter() - t0)
 
 
 def _search_planner_states(system: CatchSystem, reach: _Reach, best: _Best, cands, seeds, n,
-                           v_n: np.ndarray, match: float) -> None:
+                           v_n: np.ndarray, match: float, max_relative: float) -> None:
     """The joint planner's own intercept states at ``match`` (the ball's velocity and
     acceleration scaled by it, the face normal ``n``; its stage-2 controller's, or after a
     partial match the follow-through's, joint velocity and acceleration at contact,
     :func:`~paddlecatch.planning.joint_targets.intercept_states`) that Ruckig reaches in
-    time within the bounds, into ``best``: (1 - match) |v_n| each."""
+    time within the bounds, into ``best``: (1 - match) |v_n| each, those that leave at most
+    ``max_relative`` [m/s] of relative speed."""
     value = (1.0 - match) * v_n
-    rows = np.flatnonzero((v_n > 0.0) & (value < best.value) & ~np.isnan(seeds[:, 0]))
+    total = (1.0 - match) * np.linalg.norm(cands.v_ball, axis=1)  # the relative speed
+    rows = np.flatnonzero((v_n > 0.0) & (value < best.value) & ~np.isnan(seeds[:, 0])
+                          & (total <= max_relative + 1e-12))
     if not len(rows):
         return
     ref = BallStopReference(cands.t_c[rows], cands.slowdown[rows], cands.p_ball[rows],
@@ -361,6 +386,7 @@ def _search_planner_states(system: CatchSystem, reach: _Reach, best: _Best, cand
             best.value, best.full, best.t_c, best.share = float(value[b]), float(v_n[b]), \
                 float(cands.t_c[b]), match
             best.mode, best.blend = "planner", match
+            best.slip = (1.0 - match) * _tangential(cands.v_ball[b], n[b])
             return  # the rest leave more
 
 
@@ -376,13 +402,21 @@ class _Best:
 
     def __init__(self) -> None:
         self.value, self.full, self.t_c, self.share = np.inf, np.nan, np.nan, np.nan
-        self.mode, self.blend = "", np.nan
+        self.mode, self.blend, self.slip = "", np.nan, np.nan
+
+
+def _tangential(v_ball: np.ndarray, n: np.ndarray) -> float:
+    """The ball's speed along the face (normal ``n``) [m/s]."""
+    return float(np.linalg.norm(v_ball - (v_ball @ n) * n))
 
 
 def _search_candidate(system, reach: _Reach, cfg: PhysicsBoundConfig, best: _Best, q_c, n, v_ball,
-                      v_n: float, t_c: float, face: float, blend: float) -> None:
-    """One candidate at one normal: s* of each velocity mode, into ``best`` (shares that
-    cannot beat the best so far are not asked)."""
+                      v_n: float, t_c: float, face: float, blend: float,
+                      max_relative: float) -> None:
+    """One candidate at one normal: s* of each velocity mode, into ``best``. Shares that
+    cannot beat the best so far are not asked, nor those that leave more than
+    ``max_relative`` [m/s] of relative speed: the ``normal`` mode leaves all of the ball's
+    slip along the face, v_t, and (1 - s) v_n across it; ``velocity`` (1 - s) |v|."""
     b = reach.bounds
     if reach.hopeless(q_c, t_c):
         return
@@ -392,8 +426,16 @@ def _search_candidate(system, reach: _Reach, cfg: PhysicsBoundConfig, best: _Bes
         return
     u = np.array([-v_n * n if mode == "normal" else v_ball for mode in modes])
     dq_units = contact_joint_velocity(arm.J_world_tip[0], arm.R_world_face[0], u, b.dq_max)
-    floor = max(0.0, 1.0 - best.value / v_n) if np.isfinite(best.value) else 0.0
+    better = max(0.0, 1.0 - best.value / v_n) if np.isfinite(best.value) else 0.0
+    slip, speed = _tangential(v_ball, n), float(np.linalg.norm(v_ball))
     for mode, dq_unit in zip(modes, dq_units):
+        if mode == "normal":
+            if slip > max_relative:
+                continue
+            within = 1.0 - np.sqrt(max_relative ** 2 - slip ** 2) / v_n
+        else:
+            within = 1.0 - max_relative / speed
+        floor = max(better, within, 0.0)
         cap = min(1.0, float(np.min(b.dq_max / np.maximum(np.abs(dq_unit), 1e-12))))
         if cap < floor:
             continue
@@ -403,8 +445,9 @@ def _search_candidate(system, reach: _Reach, cfg: PhysicsBoundConfig, best: _Bes
         value = (1.0 - s) * v_n
         if value < best.value:
             best.value, best.full, best.t_c, best.share, best.mode = value, v_n, t_c, s, mode
+            best.slip = _tangential(v_ball, n) * (1.0 if mode == "normal" else 1.0 - s)
             best.blend = blend
-            floor = max(0.0, 1.0 - best.value / v_n)
+            better = max(0.0, 1.0 - best.value / v_n)
 
 
 def thresholds(system: CatchSystem) -> dict[str, float]:
