@@ -68,6 +68,8 @@ from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.sensing import make_sensor
 from paddlecatch.sensing.config import SensingConfig
+from paddlecatch.sensing.face_contact import FaceContact
+from paddlecatch.sensing.flight_model import flight_step
 from paddlecatch.sensing.on_face import (
     FACE_KD,
     FACE_KP,
@@ -81,6 +83,8 @@ from paddlecatch.sensing.on_face import (
 IN_FLIGHT = (Phase.WAITING, Phase.INTERCEPT)
 FACE_HISTORY = 250  # ticks of the face's poses kept (longer than any camera latency)
 SEPARATION_SIGMAS = 4.0  # a frame this many noise sigmas off the face (at least) is a bounce
+RESTING_FELT_S = 0.02  # s: the paddle felt the ball this long without a break: it rests on it
+REST_SIGMAS = 2.0  # the across-face speed within this many sigmas of the estimate reads as rest
 
 
 @by_identity
@@ -148,6 +152,11 @@ class SensedCatch:
         self._delta = (np.zeros(3), np.zeros(3))  # stage 1's smoothed end offset (p, v)
         self._delta_target: tuple | None = None
         self._blends: list[tuple[Catcher, float]] = []  # older plans' catchers, retarget times
+        self._tip_prev: np.ndarray | None = None  # the disc's centre at the last tick
+        self._p_seen: np.ndarray | None = None  # the last estimate of the centre
+        self._coast: tuple | None = None  # (t, the last estimate) in free flight (_partial)
+        self._contact: FaceContact | None = None  # the last contact the paddle felt
+        self._felt_ticks = 0  # ticks in a row the paddle has felt the ball
 
     @property
     def last_result(self) -> PlanResult | None:
@@ -161,7 +170,14 @@ class SensedCatch:
         true one (shown to the camera only) and whether the paddle felt the ball in the
         last tick (``touched``); plans and retargets ``catcher`` (see the module
         docstring)."""
+        if touched:
+            self._contact = self._felt_contact(t, arm, catcher)
+            self.sensor.felt(self._contact)
+        self._felt_ticks = self._felt_ticks + 1 if touched else 0
+        self._tip_prev = arm.p_world_tip[0].copy()
         sensed = self.sensor.observe(t, p_ball_world, v_ball_world)
+        if not np.isnan(sensed.p_world[0]):
+            self._p_seen = sensed.p_world
         if (self.at_intercept is None and self.plan is not None
                 and (touched or t >= self.plan.plan.t_c - 0.5 * self.system.physics.dt)):
             self.at_intercept = (sensed.p_world, sensed.v_world, np.array(p_ball_world),
@@ -170,9 +186,11 @@ class SensedCatch:
         self._n_frames = len(self.sensor.frames)
         if touched and catcher.phase == Phase.INTERCEPT:
             catcher.feel_contact(t, arm, sensed.p_world, sensed.v_world)  # within the window
-        if catcher.phase not in IN_FLIGHT:
+        if catcher.phase not in IN_FLIGHT or self.contact_t is not None:
             if self.contact_t is None:
                 self.contact_t = t
+            if self.plan is not None and self.plan.plan.match < 1.0:
+                return self._partial(t, sensed, catcher)
             return self._on_face(t, sensed.p_world, sensed.v_world, arm, catcher, touched)
         if frame and self.sensor.ready():
             self._maybe_plan(t, q, sensed.p_world, sensed.v_world, catcher)
@@ -322,6 +340,70 @@ class SensedCatch:
         return out
 
     # -- contact -----------------------------------------------------------------------
+
+    def _felt_contact(self, t: float, arm: ArmKinematics, catcher: Catcher) -> FaceContact:
+        """The contact the paddle felt in the tick ending at ``t``, as the catcher knows
+        it: the disc where it is now, its velocity over the tick (as the world moves it:
+        the centre's mean velocity, the angular velocity of the last command at the new
+        pose), the face on the side of the ball's estimate."""
+        p_tip, z = arm.p_world_tip[0], arm.R_world_face[0, :, 2]
+        dq = catcher.arm_state[0]
+        twist = arm.J_world_tip[0] @ dq
+        v_disc = twist[:3] if self._tip_prev is None else \
+            (p_tip - self._tip_prev) / self.system.physics.dt
+        side = 1.0 if self._p_seen is None or float((self._p_seen - p_tip) @ z) >= 0.0 else -1.0
+        return FaceContact(t, p_tip.copy(), side * z, v_disc, twist[3:].copy(),
+                           self.system.standoff, self.system.physics.ball_radius,
+                           self.system.robot.paddle.restitution_curve,
+                           self.system.physics.stickiness)
+
+    def _rest_deadband(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The velocity of a ball resting on the face as the catcher reads it: across the
+        face (the face is frictionless: the ball's own motion there, whatever the face
+        does) shrunk toward zero by ``REST_SIGMAS`` standard deviations of the estimate
+        there (a soft threshold: ``u (1 - tau / |u|)`` beyond ``tau``, zero within);
+        along the normal as estimated (the face's, through the contacts). The camera
+        cannot tell a ball at rest from one drifting at a few millimetres per second;
+        without this the settling tilts the face after the estimate's noise and never
+        finds the ball at rest (its own check: under 1 cm/s on a face level within
+        0.01 degrees)."""
+        n = self._contact.n_world
+        v_n = float(v @ n) * n
+        v_t = v - v_n
+        P_v = self.sensor.frames[-1].P_now[3:6, 3:6]
+        T = np.eye(3) - np.outer(n, n)
+        sigma = float(np.sqrt(max(np.linalg.eigvalsh(T @ P_v @ T)[-1], 0.0)))
+        speed = float(np.linalg.norm(v_t))
+        tau = REST_SIGMAS * sigma
+        scale = 0.0 if speed <= tau else 1.0 - tau / speed
+        return v_n + scale * v_t
+
+    def _partial(self, t: float, sensed, catcher: Catcher):
+        """After the first contact of a partial match (``panda``: the ball bounces on
+        the face, 5-12 times, before it rests): the catcher reads the estimate, which
+        goes through every contact the paddle feels (a bounce is a new flight, a ball at
+        rest on the face stays on it: :mod:`paddlecatch.sensing.face_contact`), and
+        replans after a bounce as with perfect sensing (the episode's replans); stage
+        1's estimate-following offset is the first plan's and is dropped. While the
+        filter starts again (the ball struck the arm: its frames were gated), the last
+        estimate, in free flight."""
+        catcher.intercept_offset = None
+        if not np.isnan(sensed.p_world[0]):
+            self._coast = None
+            if self._felt_ticks * self.system.physics.dt >= RESTING_FELT_S:
+                return sensed.p_world, self._rest_deadband(sensed.p_world, sensed.v_world)
+            return sensed.p_world, sensed.v_world
+        dt = self.system.physics.dt
+        if self._coast is None:
+            last = self.sensor.last_estimate()
+            if last is None:
+                return sensed.p_world, sensed.v_world
+            self._coast = last
+        t_x, x = self._coast
+        for _ in range(int(round((t - t_x) / dt))):
+            x = flight_step(x, dt, self.planner_system.physics.g_world, self.sensor.k_drag_assumed)
+        self._coast = (t, x)
+        return x[0:3].copy(), x[3:6].copy()
 
     def _on_face(self, t, p, v, arm: ArmKinematics, catcher: Catcher, touched: bool):
         """The ball riding on the face (module docstring, 3), or the estimate."""

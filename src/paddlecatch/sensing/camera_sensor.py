@@ -4,7 +4,10 @@ Every 1 ms tick :meth:`CameraSensor.observe` is given the true ball (which it
 shows only to the camera), takes the frame that falls in the tick, hands the
 filter every measurement that has arrived by then (its latency elapsed) and
 returns the estimate predicted to "now" - the tick's time. Before the filter has
-started (the first frames), the sensed ball is NaN.
+started (the first frames), the sensed ball is NaN. A contact the paddle felt
+(:meth:`CameraSensor.felt`, before the tick's :meth:`CameraSensor.observe`) goes to
+the filter, which applies it to every prediction across its tick
+(:mod:`paddlecatch.sensing.face_contact`).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 from paddlecatch.ball.params import PhysicsConfig
 from paddlecatch.sensing.camera import Camera, CameraConfig, Measurement
 from paddlecatch.sensing.estimator import BallFilter, EstimatorConfig, drag_per_mass
+from paddlecatch.sensing.face_contact import FaceContact
 from paddlecatch.sensing.flight_model import flight_step
 
 _UNSEEN = np.full(3, np.nan)
@@ -69,11 +73,18 @@ class CameraSensor:
         self.frames: list[FrameRecord] = []
         self._x_now: np.ndarray | None = None
         self._t_now: float | None = None
+        self._felt_t: float | None = None
 
     @property
     def k_drag_assumed(self) -> float:
         """The drag per mass the estimator (and so the planner) assumes [1/m]."""
         return self.k_drag if self.estimator_cfg.drag else 0.0
+
+    def felt(self, contact: FaceContact) -> None:
+        """The paddle felt the ball in the tick ending at ``contact.t`` [s]: the estimate
+        from that tick on goes through the contact (:meth:`BallFilter.felt`)."""
+        self.filter.felt(contact)
+        self._felt_t = contact.t
 
     def observe(self, t: float, p_world: np.ndarray, v_world: np.ndarray):
         """The estimated ball at ``t`` [s] (the true ``v_world`` is not used)."""
@@ -92,10 +103,11 @@ class CameraSensor:
             else:
                 x, P = np.full(self.filter.n, np.nan), np.full((self.filter.n,) * 2, np.nan)
             self.frames.append(FrameRecord(t, m, accepted, x, P))
-        if not self.filter.started:
-            self._x_now = None
+        if not self.filter.started:  # (the filter starts again only on a frame's arrival)
             return SensedBall(_UNSEEN, _UNSEEN)
-        if arrived or self._x_now is None:
+        felt = (self._felt_t is not None and self._t_now is not None
+                and self._t_now < self._felt_t <= t + 0.5 * self.dt)
+        if arrived or self._x_now is None or felt:
             self._x_now = self.frames[-1].x_now if arrived else self.filter.predict_to(t)[0]
         else:
             steps = int(round((t - self._t_now) / self.dt))
@@ -103,6 +115,10 @@ class CameraSensor:
                 self._x_now = flight_step(self._x_now, self.dt, self._g, self.k_drag_assumed)
         self._t_now = t
         return SensedBall(self._x_now[0:3].copy(), self._x_now[3:6].copy())
+
+    def last_estimate(self) -> tuple[float, np.ndarray] | None:
+        """The time [s] and a copy of the last estimate returned (None before the first)."""
+        return None if self._x_now is None else (self._t_now, self._x_now.copy())
 
     def covariance_now(self, t: float) -> np.ndarray:
         """The estimate's covariance at ``t`` [s] (NaN before the filter started)."""

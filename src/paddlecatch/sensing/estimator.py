@@ -15,6 +15,13 @@ optionally, the drag) with the flight model of :mod:`paddlecatch.sensing.flight_
   follow.
 * Measurements arrive ``latency`` after their instant: the estimate "now" is the
   filtered state predicted across that latency (:meth:`BallFilter.predict_to`).
+* **Contacts the paddle felt** (:meth:`BallFilter.felt`,
+  :mod:`paddlecatch.sensing.face_contact`): every prediction across a felt contact
+  applies it at its tick - the ball is on the face then, and bounces or sticks as the
+  face's restitution says - so the filter continues through a bounce (a new flight)
+  instead of gating the frames after it. Frames are always taken in the order of their
+  instants, so a frame taken before a contact is filtered before it, and the contact is
+  applied again, to the better state, on the next prediction across it.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ import numpy as np
 
 from paddlecatch.exceptions import ConfigError, check_ranges
 from paddlecatch.sensing.camera import Measurement
+from paddlecatch.sensing.face_contact import FaceContact, apply_contact
 from paddlecatch.sensing.flight_model import propagate, white_acceleration_noise
 
 CHI2_3DOF_999 = 16.27  # 99.9 % point of the chi-square distribution with 3 degrees of freedom
@@ -54,6 +62,19 @@ class EstimatorConfig:
         ready_sigma_v: the estimate is "good enough" to plan on once the standard
             deviation of the velocity along its worst axis is below this [m/s].
         ready_sigma_p: ... and that of the position below this [m].
+        contact_sigma_p: a felt contact puts the ball's centre on the face, within this
+            standard deviation along its normal [m] (the world's contact leaves it
+            exactly there; 0.5 mm for a face whose pose the arm knows to that).
+        q_accel_face: the white acceleration noise density of a step that ends on the
+            face (a contact felt) [m^2/s^3]: there the ball feels only gravity, the
+            air and the face's push, all known (the face is frictionless, as the
+            default paddle's), so the filter averages the frames of a ball at rest
+            longer: velocity to about 5 mm/s from 3 mm frames (with ``q_accel``'s
+            0.003, about 19 mm/s).
+        contact_sigma_e: standard deviation of the face's restitution the filter
+            assumes [-] (a bounce adds ``(contact_sigma_e * s)^2`` to the variance of
+            the velocity along the normal, s the impact speed; balls differ by about
+            0.03, see :mod:`paddlecatch.ball.restitution`).
     """
 
     drag: bool = True
@@ -68,6 +89,9 @@ class EstimatorConfig:
     reset_after: int = 3
     ready_sigma_v: float = 0.08
     ready_sigma_p: float = 0.005
+    contact_sigma_p: float = 0.0005
+    q_accel_face: float = 1e-4
+    contact_sigma_e: float = 0.03
 
     def __post_init__(self) -> None:
         checks = {"drag_coefficient": (self.drag_coefficient, 0.0, 2.0),
@@ -79,7 +103,10 @@ class EstimatorConfig:
                   "gate_chi2": (self.gate_chi2, 1.0, 1e6),
                   "reset_after": (self.reset_after, 1, 100),
                   "ready_sigma_v": (self.ready_sigma_v, 1e-4, 10.0),
-                  "ready_sigma_p": (self.ready_sigma_p, 1e-5, 1.0)}
+                  "ready_sigma_p": (self.ready_sigma_p, 1e-5, 1.0),
+                  "contact_sigma_p": (self.contact_sigma_p, 1e-6, 0.1),
+                  "contact_sigma_e": (self.contact_sigma_e, 0.0, 1.0),
+                  "q_accel_face": (self.q_accel_face, 0.0, 1e4)}
         check_ranges("estimator", checks)
         for name in ("drag", "estimate_drag"):
             if not isinstance(getattr(self, name), bool):
@@ -102,7 +129,8 @@ class BallFilter:
     Attributes:
         t: the filtered state's time [s] (None before the start); x: (6,) or (7,)
         the state [m, m/s (, 1/m)]; P: its covariance; gated: frames dropped by
-        the gate; resets: restarts after ``reset_after`` gated frames in a row.
+        the gate; resets: restarts after ``reset_after`` gated frames in a row;
+        contacts: the felt contacts not yet behind the filtered state (by time).
     """
 
     def __init__(self, cfg: EstimatorConfig, dt: float, g_world: np.ndarray,
@@ -113,6 +141,7 @@ class BallFilter:
         self.k_drag = k_drag if cfg.drag else 0.0
         self.n = 7 if cfg.estimate_drag and cfg.drag else 6
         self.Q_step = white_acceleration_noise(self.n, dt, cfg.q_accel, cfg.q_drag)
+        self.Q_face = white_acceleration_noise(self.n, dt, cfg.q_accel_face, cfg.q_drag)
         self.t: float | None = None
         self.x: np.ndarray | None = None
         self.P: np.ndarray | None = None
@@ -120,6 +149,7 @@ class BallFilter:
         self.resets = 0
         self._in_a_row = 0
         self._first: list[Measurement] = []
+        self.contacts: list[FaceContact] = []
 
     @property
     def started(self) -> bool:
@@ -128,10 +158,43 @@ class BallFilter:
     def _steps(self, t_from: float, t_to: float) -> int:
         return max(0, int(round((t_to - t_from) / self.dt)))
 
+    def _tick(self, t: float) -> int:
+        return int(round(t / self.dt))
+
+    def felt(self, contact: FaceContact) -> None:
+        """A contact the paddle felt (in the order of their ticks): every prediction
+        across its tick applies it (see the module docstring)."""
+        self.contacts.append(contact)
+
     def predict_to(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """The state and covariance at ``t`` [s] >= self.t (the filter is unchanged)."""
-        return propagate(self.x, self.P, self._steps(self.t, t), self.dt, self.g_world,
-                         self.k_drag, self.Q_step)
+        """The state and covariance at ``t`` [s] >= self.t (the filter is unchanged),
+        through the felt contacts after self.t and at or before ``t``."""
+        x, P, t_from = self.x, self.P, self.t
+        k_from, k_to = self._tick(self.t), self._tick(t)
+        cfg = self.cfg
+        for c in self.contacts:
+            k_c = self._tick(c.t)
+            if k_from < k_c <= k_to:
+                steps = self._steps(t_from, c.t)
+                x, P = propagate(x, P, steps - 1, self.dt, self.g_world, self.k_drag,
+                                 self.Q_step)
+                x, P = propagate(x, P, min(steps, 1), self.dt, self.g_world, self.k_drag,
+                                 self.Q_face)  # the step onto the face
+                x, P = apply_contact(x, P, c, cfg.contact_sigma_p, cfg.contact_sigma_e)
+                t_from = c.t
+        return propagate(x, P, self._steps(t_from, t), self.dt, self.g_world, self.k_drag,
+                         self.Q_step)
+
+    def contact_between(self, t_from: float, t_to: float) -> bool:
+        """Whether a felt contact lies after ``t_from`` and at or before ``t_to`` [s]."""
+        k_from, k_to = self._tick(t_from), self._tick(t_to)
+        return any(k_from < self._tick(c.t) <= k_to for c in self.contacts)
+
+    def _forget_contacts_before(self, t: float) -> None:
+        """Drop the contacts at or before ``t`` [s] (behind the filtered state)."""
+        k = self._tick(t)
+        if self.contacts and self._tick(self.contacts[0].t) <= k:
+            self.contacts = [c for c in self.contacts if self._tick(c.t) > k]
 
     def _start(self) -> None:
         """The least-squares start from the first frames (see the module docstring)."""
@@ -165,6 +228,10 @@ class BallFilter:
         """Take measurement ``m`` (frames in the order of their instants); False when
         the gate dropped it."""
         if not self.started:
+            # the start fits one free flight: the frames before a contact are of another
+            self._first = [f for f in self._first if not self.contact_between(f.t_capture,
+                                                                              m.t_capture)]
+            self._forget_contacts_before(m.t_capture)
             self._first.append(m)
             if len(self._first) >= self.cfg.init_frames:
                 self._start()
@@ -177,6 +244,7 @@ class BallFilter:
             self.gated += 1
             self._in_a_row += 1
             self.t, self.x, self.P = m.t_capture, x, P  # predicted: keep the time moving
+            self._forget_contacts_before(m.t_capture)
             if self._in_a_row >= self.cfg.reset_after:
                 self.resets += 1
                 self._in_a_row = 0
@@ -190,6 +258,7 @@ class BallFilter:
         IKH[:, 0:3] -= K
         P = IKH @ P @ IKH.T + K @ m.R @ K.T
         self.t, self.x, self.P = m.t_capture, x, 0.5 * (P + P.T)
+        self._forget_contacts_before(m.t_capture)
         return True
 
     def ready(self) -> bool:
