@@ -27,8 +27,7 @@ def tilted(angle_rad):
 
 
 def contact_of(t, disc):
-    return FaceContact(t, disc.p_world, disc.R_world[:, 2], disc.v_world, disc.w_world,
-                       STANDOFF, R_BALL, disc.restitution, PHYS.stickiness)
+    return FaceContact(t, disc, R_BALL, PHYS.stickiness)
 
 
 def world(p0, v0, disc, duration):
@@ -145,9 +144,10 @@ def test_a_contact_felt_between_the_first_frames_is_not_fitted_through():
 def test_the_impact_jacobian_matches_finite_differences(speed):
     curve = face_curve("rigid", 0.7)  # e falls with the speed: its slope counts
     n = tilted(0.3)[:, 2]
-    contact = FaceContact(0.0, np.zeros(3), n, np.array([0.1, 0.0, 0.2]), np.zeros(3),
-                          STANDOFF, R_BALL, curve, PHYS.stickiness)
-    v_face = contact.v_disc_world
+    disc = Disc(np.zeros(3), tilted(0.3), np.array([0.1, 0.0, 0.2]), np.zeros(3), 0.09, THICK,
+                curve, 0.0)
+    contact = FaceContact(0.0, disc, R_BALL, PHYS.stickiness)
+    v_face = disc.v_world
     v = v_face - speed * n + np.array([0.2, -0.1, 0.05])
     v_new, s, f, bounced = _impact(v, v_face, n, contact)
     assert bounced == (s >= PHYS.stickiness)
@@ -159,10 +159,24 @@ def test_the_impact_jacobian_matches_finite_differences(speed):
     assert np.max(np.abs(J - J_fd)) < 1e-5
 
 
+def test_a_ball_off_the_rim_bounces_along_the_rims_normal():
+    """A ball that hits the disc's edge: the world's normal there, not the face's."""
+    level = Disc(np.array([0.5, 0.0, 0.4]), np.eye(3), np.zeros(3), np.zeros(3), 0.09, THICK,
+                 E, 0.0)
+    p0 = level.p_world + np.array([0.09 + 0.02, 0.0, 0.15])  # 2 cm outside the rim
+    states, felt = world(p0, np.array([0.0, 0.0, 0.0]), level, 0.3)
+    k_c = felt.index(True)
+    b = states[k_c]
+    assert abs(b.v_world[0]) > 0.2  # the rim threw it sideways
+    sensor, p_est, v_est = run(states, felt, level, CameraConfig(noise_m=1e-6))
+    j = k_c + 5
+    assert np.linalg.norm(v_est[j] - states[j].v_world) < 0.01
+    assert sensor.filter.resets == 0
+
+
 def test_a_ball_leaving_the_face_keeps_its_velocity():
-    n = np.array([0.0, 0.0, 1.0])
-    contact = FaceContact(0.0, np.zeros(3), n, np.zeros(3), np.zeros(3), STANDOFF, R_BALL, E,
-                          PHYS.stickiness)
+    disc = Disc(np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), 0.09, THICK, E, 0.0)
+    contact = FaceContact(0.0, disc, R_BALL, PHYS.stickiness)
     x = np.array([0.01, 0.0, STANDOFF + 0.003, 0.1, 0.0, 0.4])
     P = np.eye(6) * 1e-4
     x_new, P_new = apply_contact(x, P, contact, 5e-4, 0.03)

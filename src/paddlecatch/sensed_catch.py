@@ -55,6 +55,7 @@ from typing import NamedTuple
 import numpy as np
 
 from paddlecatch.ball.kernels import predict_flight_fast
+from paddlecatch.ball.physics import Disc
 from paddlecatch.ball.state import BallState
 from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
@@ -153,7 +154,6 @@ class SensedCatch:
         self._delta_target: tuple | None = None
         self._blends: list[tuple[Catcher, float]] = []  # older plans' catchers, retarget times
         self._tip_prev: np.ndarray | None = None  # the disc's centre at the last tick
-        self._p_seen: np.ndarray | None = None  # the last estimate of the centre
         self._coast: tuple | None = None  # (t, the last estimate) in free flight (_partial)
         self._contact: FaceContact | None = None  # the last contact the paddle felt
         self._felt_ticks = 0  # ticks in a row the paddle has felt the ball
@@ -173,11 +173,11 @@ class SensedCatch:
         if touched:
             self._contact = self._felt_contact(t, arm, catcher)
             self.sensor.felt(self._contact)
+            if self.plan is not None and self.plan.plan.match < 1.0:
+                catcher.felt_touch()  # a bounce before the planned intercept is one too
         self._felt_ticks = self._felt_ticks + 1 if touched else 0
         self._tip_prev = arm.p_world_tip[0].copy()
         sensed = self.sensor.observe(t, p_ball_world, v_ball_world)
-        if not np.isnan(sensed.p_world[0]):
-            self._p_seen = sensed.p_world
         if (self.at_intercept is None and self.plan is not None
                 and (touched or t >= self.plan.plan.t_c - 0.5 * self.system.physics.dt)):
             self.at_intercept = (sensed.p_world, sensed.v_world, np.array(p_ball_world),
@@ -342,19 +342,18 @@ class SensedCatch:
     # -- contact -----------------------------------------------------------------------
 
     def _felt_contact(self, t: float, arm: ArmKinematics, catcher: Catcher) -> FaceContact:
-        """The contact the paddle felt in the tick ending at ``t``, as the catcher knows
-        it: the disc where it is now, its velocity over the tick (as the world moves it:
-        the centre's mean velocity, the angular velocity of the last command at the new
-        pose), the face on the side of the ball's estimate."""
-        p_tip, z = arm.p_world_tip[0], arm.R_world_face[0, :, 2]
-        dq = catcher.arm_state[0]
-        twist = arm.J_world_tip[0] @ dq
+        """The contact the paddle felt in the tick ending at ``t``, with the disc as the
+        catcher knows it: where it is now, its velocity over the tick as the world moves
+        it (the centre's mean velocity, the angular velocity of the last command at the
+        new pose), its size and its face's restitution."""
+        p_tip = arm.p_world_tip[0]
+        twist = arm.J_world_tip[0] @ catcher.arm_state[0]
         v_disc = twist[:3] if self._tip_prev is None else \
             (p_tip - self._tip_prev) / self.system.physics.dt
-        side = 1.0 if self._p_seen is None or float((self._p_seen - p_tip) @ z) >= 0.0 else -1.0
-        return FaceContact(t, p_tip.copy(), side * z, v_disc, twist[3:].copy(),
-                           self.system.standoff, self.system.physics.ball_radius,
-                           self.system.robot.paddle.restitution_curve,
+        paddle = self.system.robot.paddle
+        disc = Disc(p_tip.copy(), arm.R_world_face[0].copy(), v_disc, twist[3:].copy(),
+                    paddle.radius, paddle.thickness, paddle.restitution_curve, paddle.friction)
+        return FaceContact(t, disc, self.system.physics.ball_radius,
                            self.system.physics.stickiness)
 
     def _rest_deadband(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -367,7 +366,7 @@ class SensedCatch:
         without this the settling tilts the face after the estimate's noise and never
         finds the ball at rest (its own check: under 1 cm/s on a face level within
         0.01 degrees)."""
-        n = self._contact.n_world
+        n = self._contact.normal_at(p)[1]
         v_n = float(v @ n) * n
         v_t = v - v_n
         P_v = self.sensor.frames[-1].P_now[3:6, 3:6]

@@ -268,6 +268,12 @@ class Catcher:
                     return
             self.needs_replan = True
 
+    def felt_touch(self) -> None:
+        """The paddle felt the ball (the camera's catcher: the wrist's force sensing):
+        the next separation asks for a replan, even after a touch before the planned
+        intercept (the ball met early, along the normal where the estimate was off)."""
+        self._touched = True
+
     def retarget(self, t: float, targets: CatchTargets | None) -> None:
         """Follow a new plan from tick ``t`` on (a replan after a bounce). With
         ``None`` (nothing reachable within the limits) the paddle settles: it

@@ -10,9 +10,11 @@ ball's state at ``t``, the world's own contact model
 (:func:`paddlecatch.ball.physics.resolve_impact`, the face frictionless as the
 default paddle is):
 
-1. **The ball is on the face**: its centre is put ``standoff`` off the face's plane,
-   ``p' = p + (standoff - n . (p - p_disc)) n``, as the world puts a ball its step
-   left in the face (the velocity kept). A map, not a measurement: the position
+1. **The ball is on the face**: its centre is put a ball's radius off the disc's
+   closest point ``c`` along the contact normal ``n`` there (a face's, or off the rim:
+   :func:`~paddlecatch.ball.physics.closest_point_on_disc`, at the estimate's
+   centre), ``p' = c + r n``, as the world puts a ball its step left in the disc
+   (the velocity kept). A map, not a measurement: the position
    along the normal is then known to ``sigma_p`` whatever it was believed before
    (``P' = F P F^T + sigma_p^2 n n^T``, ``dp'/dp = I - n n^T``). Conditioned on as a
    measurement instead, the penetration of the world's step would be read, through
@@ -20,7 +22,7 @@ default paddle is):
    taken as independent measurements, would make the filter sure of the position
    to microns, deaf to the face moving under it.
 2. **The impact**: with ``u_n = n . (v - v_face)`` (``v_face`` the face's velocity
-   at the contact point ``p - r n``), an approaching ball (``u_n < 0``) slower than
+   at the contact point ``c``), an approaching ball (``u_n < 0``) slower than
    the stickiness sticks, ``v' = v - u_n n``; faster it bounces,
    ``v' = v - (1 + e(|u_n|)) u_n n``, ``e`` the face's restitution at that speed.
    The covariance goes through the map's Jacobian
@@ -39,6 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from paddlecatch.ball.physics import Disc, closest_point_on_disc
 from paddlecatch.ball.restitution import restitution_at
 
 
@@ -47,27 +50,24 @@ class FaceContact(NamedTuple):
 
     Attributes:
         t: the end of the tick [s] (the ball's state at ``t`` is after the contact).
-        p_disc_world: (3,) the disc's centre at ``t`` [m], world frame.
-        n_world: (3,) the unit normal of the face the ball touches (out of the face).
-        v_disc_world: (3,) the disc centre's velocity over the tick [m/s].
-        w_disc_world: (3,) the disc's angular velocity [rad/s].
-        standoff: the ball's centre from the disc's mid-plane when it touches a face [m]
-            (the ball's radius plus half the disc's thickness).
+        disc: the paddle's disc then, as the catcher knows it (its pose, its velocity
+            over the tick, its size, the face's restitution:
+            :class:`~paddlecatch.ball.physics.Disc`).
         ball_radius: [m].
-        restitution: the face's e [-], or its e(v_n) curve
-            (:class:`~paddlecatch.ball.restitution.RestitutionCurve`).
         stickiness: normal approach speed below which the face absorbs the impact [m/s].
     """
 
     t: float
-    p_disc_world: np.ndarray
-    n_world: np.ndarray
-    v_disc_world: np.ndarray
-    w_disc_world: np.ndarray
-    standoff: float
+    disc: Disc
     ball_radius: float
-    restitution: object
     stickiness: float
+
+    def normal_at(self, p_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The disc's closest point to a ball centred at ``p_world`` [m] and the contact
+        normal there (a face's, or off the rim), as the world finds them
+        (:func:`~paddlecatch.ball.physics.closest_point_on_disc`)."""
+        c, n, _ = closest_point_on_disc(np.asarray(p_world, float), self.disc)
+        return c, n
 
 
 def _impact(v: np.ndarray, v_face: np.ndarray, n: np.ndarray, contact: FaceContact
@@ -80,10 +80,10 @@ def _impact(v: np.ndarray, v_face: np.ndarray, n: np.ndarray, contact: FaceConta
     s = -u_n
     if s < contact.stickiness:
         return v + s * n, s, 1.0, False
-    e = restitution_at(contact.restitution, s)
+    e = restitution_at(contact.disc.restitution, s)
     h = 1e-4 * max(s, 1.0)  # e'(s) by a central difference (the curve is piecewise linear)
-    de = (restitution_at(contact.restitution, s + h)
-          - restitution_at(contact.restitution, max(s - h, 0.0))) / (2.0 * h)
+    de = (restitution_at(contact.disc.restitution, s + h)
+          - restitution_at(contact.disc.restitution, max(s - h, 0.0))) / (2.0 * h)
     return v + (1.0 + e) * s * n, s, 1.0 + e + s * de, True
 
 
@@ -92,25 +92,25 @@ def apply_contact(x: np.ndarray, P: np.ndarray, contact: FaceContact, sigma_p: f
     """The filter's state ``x`` (n,) [m, m/s (, 1/m)] and covariance ``P`` at
     ``contact.t`` through the contact (see the module docstring): ``sigma_p`` [m] the
     constraint's standard deviation, ``sigma_e`` [-] the restitution's."""
-    n_vec = np.asarray(contact.n_world, float)
     dim = len(x)
-    # 1. the centre is put standoff off the face's plane, as the world puts it (a ball
-    # the step left in the face is moved out along the normal, its velocity kept): a
-    # map, not a measurement - where the ball was before says nothing of where it is
-    # now along the normal (conditioned on instead, the penetration of the world's step
-    # would be read, through the covariance, as an error of the velocity), and a ball
-    # at rest constrained every tick keeps the constraint's own error, not the average
-    # of the ticks (which would make the filter sure of it to microns)
-    y = contact.standoff - float((x[0:3] - contact.p_disc_world) @ n_vec)
+    c, n_vec = contact.normal_at(x[0:3])
+    # 1. the centre is put a ball's radius off the disc's closest point, along the
+    # normal, as the world puts it (a ball the step left in the disc is moved out, its
+    # velocity kept): a map, not a measurement - where the ball was before says nothing
+    # of where it is now along the normal (conditioned on instead, the penetration of
+    # the world's step would be read, through the covariance, as an error of the
+    # velocity), and a ball at rest constrained every tick keeps the constraint's own
+    # error, not the average of the ticks (which would make the filter sure of it to
+    # microns)
     x = x.copy()
-    x[0:3] += y * n_vec
+    x[0:3] = c + contact.ball_radius * n_vec
     F = np.eye(dim)
     F[0:3, 0:3] -= np.outer(n_vec, n_vec)
     P = F @ P @ F.T
     P[0:3, 0:3] += sigma_p**2 * np.outer(n_vec, n_vec)
-    # 2. the impact, at the contact point's face velocity
-    c = x[0:3] - contact.ball_radius * n_vec
-    v_face = contact.v_disc_world + np.cross(contact.w_disc_world, c - contact.p_disc_world)
+    # 2. the impact, at the contact point's velocity
+    disc = contact.disc
+    v_face = disc.v_world + np.cross(disc.w_world, c - disc.p_world)
     v_new, s, f, bounced = _impact(x[3:6], v_face, n_vec, contact)
     if s > 0.0:
         x[3:6] = v_new
