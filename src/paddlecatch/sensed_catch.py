@@ -11,7 +11,8 @@ Per 1 ms tick, before the catcher's tick, :meth:`SensedCatch.see`:
    * **the first plan** once the estimate is good enough
      (:meth:`~paddlecatch.sensing.estimator.BallFilter.ready`: the largest standard
      deviation of the position under ``ready_sigma_p``, of the velocity under
-     ``ready_sigma_v``);
+     ``ready_sigma_v``; for a profile that catches over bounces, ``panda``, under
+     ``replan.bounces_ready_sigma_*``: a younger estimate);
    * **a new plan** when the ball's predicted position at the plan's intercept time
      moves by more than ``replan.tol_position_m``, or its velocity there by more
      than ``replan.tol_velocity_mps``, and stage 1's end is at least
@@ -143,6 +144,10 @@ class SensedCatch:
         self._slide = OnFaceTracker()  # where the ball rides across the face
         # off the face: farther than the camera's noise would put it (4 sigma; with 1 cm
         # frames the 1.5 cm default saw bounces that were not, and let go of the ball)
+        # the first plan's criterion: the estimator's, or a younger estimate for a
+        # profile that catches over bounces (ReplanConfig.bounces_ready_sigma_*)
+        self._ready = ((self.cfg.bounces_ready_sigma_p_m, self.cfg.bounces_ready_sigma_v_mps)
+                       if system.profile.recover_bounces else (None, None))
         self._separation = max(self.cfg.separation_m, SEPARATION_SIGMAS * sensing.camera.noise_m)
         self._released = False  # the across-face steering has let go (_steer)
         self._slow_since: float | None = None
@@ -157,6 +162,7 @@ class SensedCatch:
         self._coast: tuple | None = None  # (t, the last estimate) in free flight (_partial)
         self._contact: FaceContact | None = None  # the last contact the paddle felt
         self._felt_ticks = 0  # ticks in a row the paddle has felt the ball
+        self._rest_p: np.ndarray | None = None  # where the ball came to rest (_rest_deadband)
 
     @property
     def last_result(self) -> PlanResult | None:
@@ -192,7 +198,7 @@ class SensedCatch:
             if self.plan is not None and self.plan.plan.match < 1.0:
                 return self._partial(t, sensed, catcher)
             return self._on_face(t, sensed.p_world, sensed.v_world, arm, catcher, touched)
-        if frame and self.sensor.ready():
+        if frame and self.sensor.ready(*self._ready):
             self._maybe_plan(t, q, sensed.p_world, sensed.v_world, catcher)
             if self.plan is not None:
                 self._learn_offset(t, sensed.p_world, sensed.v_world, catcher)
@@ -356,26 +362,40 @@ class SensedCatch:
         return FaceContact(t, disc, self.system.physics.ball_radius,
                            self.system.physics.stickiness)
 
-    def _rest_deadband(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """The velocity of a ball resting on the face as the catcher reads it: across the
-        face (the face is frictionless: the ball's own motion there, whatever the face
-        does) shrunk toward zero by ``REST_SIGMAS`` standard deviations of the estimate
-        there (a soft threshold: ``u (1 - tau / |u|)`` beyond ``tau``, zero within);
-        along the normal as estimated (the face's, through the contacts). The camera
-        cannot tell a ball at rest from one drifting at a few millimetres per second;
-        without this the settling tilts the face after the estimate's noise and never
-        finds the ball at rest (its own check: under 1 cm/s on a face level within
-        0.01 degrees)."""
+    def _rest_deadband(self, p: np.ndarray, v: np.ndarray, stopping: bool = False
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """The ball resting on the face as the catcher reads it (position [m], velocity
+        [m/s]): along the normal as estimated (on the face, through the contacts);
+        across it (the face is frictionless: the ball's own motion there, whatever the
+        face does) with a dead zone of ``REST_SIGMAS`` standard deviations of the
+        estimate - the velocity shrunk toward zero by that much (``u (1 - tau / |u|)``
+        beyond ``tau``, zero within), the position held where the ball came to rest
+        until the estimate leaves it by that much (then dragged along). The camera
+        cannot tell a ball at rest from one drifting at a few millimetres per second:
+        without the dead zone the settling would follow the estimate's noise - its
+        tilt against the ball's velocity, its face under the ball's position - and
+        never find the ball at rest (its own check: under 1 cm/s relative to the face,
+        the face level within 0.01 degrees). Once the arm stops (``stopping``: the
+        catcher found the ball at rest) the ball is at rest across the face: the face
+        comes level as it stops, rather than tilting on against a drift the camera
+        cannot confirm."""
         n = self._contact.normal_at(p)[1]
-        v_n = float(v @ n) * n
-        v_t = v - v_n
-        P_v = self.sensor.frames[-1].P_now[3:6, 3:6]
         T = np.eye(3) - np.outer(n, n)
-        sigma = float(np.sqrt(max(np.linalg.eigvalsh(T @ P_v @ T)[-1], 0.0)))
-        speed = float(np.linalg.norm(v_t))
-        tau = REST_SIGMAS * sigma
-        scale = 0.0 if speed <= tau else 1.0 - tau / speed
-        return v_n + scale * v_t
+        P = self.sensor.frames[-1].P_now
+
+        def dead_zone(u: np.ndarray, cov: np.ndarray) -> np.ndarray:
+            sigma = float(np.sqrt(max(np.linalg.eigvalsh(T @ cov @ T)[-1], 0.0)))
+            tau, size = REST_SIGMAS * sigma, float(np.linalg.norm(u))
+            return u * (0.0 if size <= tau else 1.0 - tau / size)
+
+        v_n = float(v @ n) * n
+        v_out = v_n if stopping else v_n + dead_zone(v - v_n, P[3:6, 3:6])
+        if self._rest_p is None:
+            self._rest_p = p.copy()
+        d = T @ (p - self._rest_p)
+        self._rest_p = self._rest_p + dead_zone(d, P[0:3, 0:3])
+        p_out = p + T @ (self._rest_p - p)  # across the face: the held point
+        return p_out, v_out
 
     def _partial(self, t: float, sensed, catcher: Catcher):
         """After the first contact of a partial match (``panda``: the ball bounces on
@@ -390,7 +410,9 @@ class SensedCatch:
         if not np.isnan(sensed.p_world[0]):
             self._coast = None
             if self._felt_ticks * self.system.physics.dt >= RESTING_FELT_S:
-                return sensed.p_world, self._rest_deadband(sensed.p_world, sensed.v_world)
+                return self._rest_deadband(sensed.p_world, sensed.v_world,
+                                           catcher.stop_started_t is not None)
+            self._rest_p = None
             return sensed.p_world, sensed.v_world
         dt = self.system.physics.dt
         if self._coast is None:

@@ -126,9 +126,9 @@ class CameraSensor:
             return np.full((self.filter.n,) * 2, np.nan)
         return self.filter.predict_to(t)[1]
 
-    def ready(self) -> bool:
+    def ready(self, sigma_p: float | None = None, sigma_v: float | None = None) -> bool:
         """The estimate is good enough to plan on (:meth:`BallFilter.ready`)."""
-        return self.filter.ready()
+        return self.filter.ready(sigma_p, sigma_v)
 
 
 __all__ = ["CameraSensor", "FrameRecord"]

@@ -38,6 +38,19 @@ class ReplanConfig:
             ``-closing_speed_mps * window_s / 2`` to ``+0.75 closing_speed_mps * window_s``.
         window_tau_s: in the window the paddle keeps following the estimate, smoothed
             with this time constant [s].
+        bounces_ready_sigma_p_m: for a profile that catches over bounces
+            (``recover_bounces``, ``panda``: partial matches, the ball settled on the
+            face after 5-12 bounces, the estimate following it through each) the
+            first plan is made once the position's largest standard deviation is
+            below this [m] ...
+        bounces_ready_sigma_v_mps: ... and the velocity's below this [m/s] (the
+            estimator's own ``ready_sigma_*`` otherwise). The gentle lobs are met
+            0.25-0.33 s after release, and Franka's limits leave stage 1 no time to
+            lose: planned from the true ball, 48 of seeds 0-49 have a plan at release,
+            41 at 40 ms (the camera's first estimate: three frames and the latency),
+            24 at 80 ms (when the default criterion is met). A partial match does not
+            need the closing window's millimetres; 0.4 m/s and 12 mm: at the first
+            estimate.
     """
 
     tol_position_m: float = 0.004
@@ -50,6 +63,8 @@ class ReplanConfig:
     window_s: float = 0.14
     closing_speed_mps: float = 0.075
     window_tau_s: float = 0.05
+    bounces_ready_sigma_p_m: float = 0.012
+    bounces_ready_sigma_v_mps: float = 0.4
 
     def __post_init__(self) -> None:
         checks = {"tol_position_m": (self.tol_position_m, 0.0, 1.0),
@@ -60,7 +75,9 @@ class ReplanConfig:
                   "offset_tau_s": (self.offset_tau_s, 0.001, 1.0),
                   "window_s": (self.window_s, 0.0, 0.5),
                   "closing_speed_mps": (self.closing_speed_mps, 0.0, 1.0),
-                  "window_tau_s": (self.window_tau_s, 0.001, 1.0)}
+                  "window_tau_s": (self.window_tau_s, 0.001, 1.0),
+                  "bounces_ready_sigma_p_m": (self.bounces_ready_sigma_p_m, 1e-5, 1.0),
+                  "bounces_ready_sigma_v_mps": (self.bounces_ready_sigma_v_mps, 1e-4, 10.0)}
         check_ranges("replan", checks)
 
 

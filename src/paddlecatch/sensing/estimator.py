@@ -261,14 +261,18 @@ class BallFilter:
         self._forget_contacts_before(m.t_capture)
         return True
 
-    def ready(self) -> bool:
-        """Whether the estimate is good enough to plan on (``ready_sigma_v``,
-        ``ready_sigma_p``: the largest eigenvalue of each block)."""
+    def ready(self, sigma_p: float | None = None, sigma_v: float | None = None) -> bool:
+        """Whether the estimate is good enough to plan on: the largest standard deviation
+        of the position under ``sigma_p`` [m] and of the velocity under ``sigma_v``
+        [m/s] (None: ``ready_sigma_p``, ``ready_sigma_v``; the largest eigenvalue of
+        each block)."""
         if not self.started:
             return False
+        sigma_p = self.cfg.ready_sigma_p if sigma_p is None else sigma_p
+        sigma_v = self.cfg.ready_sigma_v if sigma_v is None else sigma_v
         sig_p = math.sqrt(float(np.linalg.eigvalsh(self.P[0:3, 0:3])[-1]))
         sig_v = math.sqrt(float(np.linalg.eigvalsh(self.P[3:6, 3:6])[-1]))
-        return sig_p <= self.cfg.ready_sigma_p and sig_v <= self.cfg.ready_sigma_v
+        return sig_p <= sigma_p and sig_v <= sigma_v
 
 
 __all__ = ["CHI2_3DOF_999", "BallFilter", "EstimatorConfig", "drag_per_mass"]
