@@ -225,3 +225,29 @@ def test_the_on_face_tracker_finds_a_drift():
     c, c_dot = tracker.at(2.0, n)
     assert np.allclose(c_dot, drift, atol=1e-6)
     assert np.allclose(c, np.array([0.003, 0.0, 0.0]) + drift * 2.0, atol=1e-6)
+
+
+def test_panda_follows_a_gentle_lob_through_its_bounces_with_the_camera():
+    """``panda`` meets a gentle lob at a fraction of its speed: the ball bounces on the face
+    and the estimate goes through every contact the paddle feels (a new flight each, then
+    at rest on the face) - caught over its bounces, as with perfect sensing."""
+    from paddlecatch.ball.scenarios import from_start
+    from paddlecatch.sensing.config import sensing_config
+    from paddlecatch.throw_family import draw_throw
+
+    system = build_system("panda", overrides={"physics": {"drag": True}})
+    scenario = from_start(draw_throw("gentle", 0, ()), None)
+    ep = run_episode(system, scenario, sensing=sensing_config("camera", seed=0, world_drag=True))
+    s = summarize(ep)
+    assert s["outcome"] == "caught", s["reason"]
+    assert s["bounces"] >= 3 and ep.plan.plan.match < 1.0
+    r = ep.sensing
+    # the first plan on the first estimate (three frames and the latency: 40 ms)
+    assert r.plan_t[0] == pytest.approx(0.04, abs=1e-9) and r.plan_adopted[0]
+    # after the first contact every frame passes the gate and the estimate stays on the
+    # ball (millimetres) through the bounces and at rest on the face
+    k = first_contact_index(ep)
+    after = r.frame_t > ep.t[k]
+    assert after.sum() > 100 and r.frame_accepted[after].all()
+    err = np.linalg.norm(r.estimate[after, 0:3] - r.true_p[after], axis=1)
+    assert np.max(err) < 0.01 and np.median(err) < 0.003

@@ -40,7 +40,15 @@ Per 1 ms tick, before the catcher's tick, :meth:`SensedCatch.see`:
    starts again from the next frames, and the catcher rides on the paddle's
    belief until it has. Meanwhile the camera's frames steer the ball it sees drift
    across the face back to the reference, then let go so that the face comes
-   level (:meth:`SensedCatch._steer`, :mod:`paddlecatch.sensing.on_face`).
+   level (:meth:`SensedCatch._steer`, :mod:`paddlecatch.sensing.on_face`);
+4. every contact the paddle feels goes to the filter, which applies it to every
+   prediction across its tick (:mod:`paddlecatch.sensing.face_contact`: the ball put
+   on the disc, then bounced or stuck as the face's restitution says): after a
+   partial match's first contact (``panda``, the ball bounces 5-12 times before it
+   rests) the catcher reads that estimate - a new flight after each bounce, the
+   episode replanning from it as with perfect sensing - and, while the ball rests on
+   the face, reads it through a dead zone of the estimate's own uncertainty
+   (:meth:`SensedCatch._rest_deadband`), so that the settling finds it at rest.
 
 Plans are made at frame instants, synchronously here (the simulation is
 deterministic); each records its wall time (``planning_ms``), which a real-time
@@ -142,12 +150,12 @@ class SensedCatch:
         self._riding = False  # the ball is believed to ride on the face
         self._has_ridden = False
         self._slide = OnFaceTracker()  # where the ball rides across the face
-        # off the face: farther than the camera's noise would put it (4 sigma; with 1 cm
-        # frames the 1.5 cm default saw bounces that were not, and let go of the ball)
         # the first plan's criterion: the estimator's, or a younger estimate for a
         # profile that catches over bounces (ReplanConfig.bounces_ready_sigma_*)
         self._ready = ((self.cfg.bounces_ready_sigma_p_m, self.cfg.bounces_ready_sigma_v_mps)
                        if system.profile.recover_bounces else (None, None))
+        # off the face: farther than the camera's noise would put it (4 sigma; with 1 cm
+        # frames the 1.5 cm default saw bounces that were not, and let go of the ball)
         self._separation = max(self.cfg.separation_m, SEPARATION_SIGMAS * sensing.camera.noise_m)
         self._released = False  # the across-face steering has let go (_steer)
         self._slow_since: float | None = None
