@@ -35,7 +35,7 @@ def world(p0, v0, disc, duration):
     state and whether the face touched the ball in the tick that ended there."""
     ball = BallState.at(p0, v0)
     states, felt = [ball], [False]
-    for _ in range(int(round(duration / PHYS.dt))):
+    for _ in range(round(duration / PHYS.dt)):
         step = step_ball(ball, disc, PHYS)
         ball = step.state
         states.append(ball)
@@ -134,7 +134,7 @@ def test_a_contact_felt_between_the_first_frames_is_not_fitted_through():
     k_c = felt.index(True)
     # the camera first sees the ball 15 ms before the bounce: its start straddles it
     camera = CameraConfig(noise_m=1e-6, latency_s=0.0, first_seen_s=(k_c - 15) * PHYS.dt)
-    sensor, p_est, v_est = run(states, felt, DISC, camera)
+    _, p_est, v_est = run(states, felt, DISC, camera)
     k = len(states) - 1
     assert np.linalg.norm(p_est[k] - states[k].p_world) < 1e-3
     assert np.linalg.norm(v_est[k] - states[k].v_world) < 0.02
@@ -149,7 +149,7 @@ def test_the_impact_jacobian_matches_finite_differences(speed):
     contact = FaceContact(0.0, disc, R_BALL, PHYS.stickiness)
     v_face = disc.v_world
     v = v_face - speed * n + np.array([0.2, -0.1, 0.05])
-    v_new, s, f, bounced = _impact(v, v_face, n, contact)
+    _, s, f, bounced = _impact(v, v_face, n, contact)
     assert bounced == (s >= PHYS.stickiness)
     J = np.eye(3) - f * np.outer(n, n)
     h = 1e-6
@@ -168,7 +168,7 @@ def test_a_ball_off_the_rim_bounces_along_the_rims_normal():
     k_c = felt.index(True)
     b = states[k_c]
     assert abs(b.v_world[0]) > 0.2  # the rim threw it sideways
-    sensor, p_est, v_est = run(states, felt, level, CameraConfig(noise_m=1e-6))
+    sensor, _, v_est = run(states, felt, level, CameraConfig(noise_m=1e-6))
     j = k_c + 5
     assert np.linalg.norm(v_est[j] - states[j].v_world) < 0.01
     assert sensor.filter.resets == 0
