@@ -11,7 +11,8 @@ Per 1 ms tick, before the catcher's tick, :meth:`SensedCatch.see`:
    * **the first plan** once the estimate is good enough
      (:meth:`~paddlecatch.sensing.estimator.BallFilter.ready`: the largest standard
      deviation of the position under ``ready_sigma_p``, of the velocity under
-     ``ready_sigma_v``);
+     ``ready_sigma_v``; for a profile that catches over bounces, ``panda``, under
+     ``replan.bounces_ready_sigma_*``: a younger estimate);
    * **a new plan** when the ball's predicted position at the plan's intercept time
      moves by more than ``replan.tol_position_m``, or its velocity there by more
      than ``replan.tol_velocity_mps``, and stage 1's end is at least
@@ -39,7 +40,15 @@ Per 1 ms tick, before the catcher's tick, :meth:`SensedCatch.see`:
    starts again from the next frames, and the catcher rides on the paddle's
    belief until it has. Meanwhile the camera's frames steer the ball it sees drift
    across the face back to the reference, then let go so that the face comes
-   level (:meth:`SensedCatch._steer`, :mod:`paddlecatch.sensing.on_face`).
+   level (:meth:`SensedCatch._steer`, :mod:`paddlecatch.sensing.on_face`);
+4. every contact the paddle feels goes to the filter, which applies it to every
+   prediction across its tick (:mod:`paddlecatch.sensing.face_contact`: the ball put
+   on the disc, then bounced or stuck as the face's restitution says): after a
+   partial match's first contact (``panda``, the ball bounces 5-12 times before it
+   rests) the catcher reads that estimate - a new flight after each bounce, the
+   episode replanning from it as with perfect sensing - and, while the ball rests on
+   the face, reads it through a dead zone of the estimate's own uncertainty
+   (:meth:`SensedCatch._rest_deadband`), so that the settling finds it at rest.
 
 Plans are made at frame instants, synchronously here (the simulation is
 deterministic); each records its wall time (``planning_ms``), which a real-time
@@ -55,6 +64,7 @@ from typing import NamedTuple
 import numpy as np
 
 from paddlecatch.ball.kernels import predict_flight_fast
+from paddlecatch.ball.physics import Disc
 from paddlecatch.ball.state import BallState
 from paddlecatch.control import kernels as K
 from paddlecatch.control.catcher import Catcher, CatchTargets
@@ -68,6 +78,8 @@ from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.sensing import make_sensor
 from paddlecatch.sensing.config import SensingConfig
+from paddlecatch.sensing.face_contact import FaceContact
+from paddlecatch.sensing.flight_model import flight_step
 from paddlecatch.sensing.on_face import (
     FACE_KD,
     FACE_KP,
@@ -81,6 +93,8 @@ from paddlecatch.sensing.on_face import (
 IN_FLIGHT = (Phase.WAITING, Phase.INTERCEPT)
 FACE_HISTORY = 250  # ticks of the face's poses kept (longer than any camera latency)
 SEPARATION_SIGMAS = 4.0  # a frame this many noise sigmas off the face (at least) is a bounce
+RESTING_FELT_S = 0.02  # s: the paddle felt the ball this long without a break: it rests on it
+REST_SIGMAS = 2.0  # the across-face speed within this many sigmas of the estimate reads as rest
 
 
 @by_identity
@@ -136,6 +150,10 @@ class SensedCatch:
         self._riding = False  # the ball is believed to ride on the face
         self._has_ridden = False
         self._slide = OnFaceTracker()  # where the ball rides across the face
+        # the first plan's criterion: the estimator's, or a younger estimate for a
+        # profile that catches over bounces (ReplanConfig.bounces_ready_sigma_*)
+        self._ready = ((self.cfg.bounces_ready_sigma_p_m, self.cfg.bounces_ready_sigma_v_mps)
+                       if system.profile.recover_bounces else (None, None))
         # off the face: farther than the camera's noise would put it (4 sigma; with 1 cm
         # frames the 1.5 cm default saw bounces that were not, and let go of the ball)
         self._separation = max(self.cfg.separation_m, SEPARATION_SIGMAS * sensing.camera.noise_m)
@@ -148,6 +166,11 @@ class SensedCatch:
         self._delta = (np.zeros(3), np.zeros(3))  # stage 1's smoothed end offset (p, v)
         self._delta_target: tuple | None = None
         self._blends: list[tuple[Catcher, float]] = []  # older plans' catchers, retarget times
+        self._tip_prev: np.ndarray | None = None  # the disc's centre at the last tick
+        self._coast: tuple | None = None  # (t, the last estimate) in free flight (_partial)
+        self._contact: FaceContact | None = None  # the last contact the paddle felt
+        self._felt_ticks = 0  # ticks in a row the paddle has felt the ball
+        self._rest_p: np.ndarray | None = None  # where the ball came to rest (_rest_deadband)
 
     @property
     def last_result(self) -> PlanResult | None:
@@ -161,6 +184,13 @@ class SensedCatch:
         true one (shown to the camera only) and whether the paddle felt the ball in the
         last tick (``touched``); plans and retargets ``catcher`` (see the module
         docstring)."""
+        if touched:
+            self._contact = self._felt_contact(t, arm, catcher)
+            self.sensor.felt(self._contact)
+            if self.plan is not None and self.plan.plan.match < 1.0:
+                catcher.felt_touch()  # a bounce before the planned intercept is one too
+        self._felt_ticks = self._felt_ticks + 1 if touched else 0
+        self._tip_prev = arm.p_world_tip[0].copy()
         sensed = self.sensor.observe(t, p_ball_world, v_ball_world)
         if (self.at_intercept is None and self.plan is not None
                 and (touched or t >= self.plan.plan.t_c - 0.5 * self.system.physics.dt)):
@@ -170,11 +200,13 @@ class SensedCatch:
         self._n_frames = len(self.sensor.frames)
         if touched and catcher.phase == Phase.INTERCEPT:
             catcher.feel_contact(t, arm, sensed.p_world, sensed.v_world)  # within the window
-        if catcher.phase not in IN_FLIGHT:
+        if catcher.phase not in IN_FLIGHT or self.contact_t is not None:
             if self.contact_t is None:
                 self.contact_t = t
+            if self.plan is not None and self.plan.plan.match < 1.0:
+                return self._partial(t, sensed, catcher)
             return self._on_face(t, sensed.p_world, sensed.v_world, arm, catcher, touched)
-        if frame and self.sensor.ready():
+        if frame and self.sensor.ready(*self._ready):
             self._maybe_plan(t, q, sensed.p_world, sensed.v_world, catcher)
             if self.plan is not None:
                 self._learn_offset(t, sensed.p_world, sensed.v_world, catcher)
@@ -322,6 +354,85 @@ class SensedCatch:
         return out
 
     # -- contact -----------------------------------------------------------------------
+
+    def _felt_contact(self, t: float, arm: ArmKinematics, catcher: Catcher) -> FaceContact:
+        """The contact the paddle felt in the tick ending at ``t``, with the disc as the
+        catcher knows it: where it is now, its velocity over the tick as the world moves
+        it (the centre's mean velocity, the angular velocity of the last command at the
+        new pose), its size and its face's restitution."""
+        p_tip = arm.p_world_tip[0]
+        twist = arm.J_world_tip[0] @ catcher.arm_state[0]
+        v_disc = twist[:3] if self._tip_prev is None else \
+            (p_tip - self._tip_prev) / self.system.physics.dt
+        paddle = self.system.robot.paddle
+        disc = Disc(p_tip.copy(), arm.R_world_face[0].copy(), v_disc, twist[3:].copy(),
+                    paddle.radius, paddle.thickness, paddle.restitution_curve, paddle.friction)
+        return FaceContact(t, disc, self.system.physics.ball_radius,
+                           self.system.physics.stickiness)
+
+    def _rest_deadband(self, p: np.ndarray, v: np.ndarray, stopping: bool = False
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """The ball resting on the face as the catcher reads it (position [m], velocity
+        [m/s]): along the normal as estimated (on the face, through the contacts);
+        across it (the face is frictionless: the ball's own motion there, whatever the
+        face does) with a dead zone of ``REST_SIGMAS`` standard deviations of the
+        estimate - the velocity shrunk toward zero by that much (``u (1 - tau / |u|)``
+        beyond ``tau``, zero within), the position held where the ball came to rest
+        until the estimate leaves it by that much (then dragged along). The camera
+        cannot tell a ball at rest from one drifting at a few millimetres per second:
+        without the dead zone the settling would follow the estimate's noise - its
+        tilt against the ball's velocity, its face under the ball's position - and
+        never find the ball at rest (its own check: under 1 cm/s relative to the face,
+        the face level within 0.01 degrees). Once the arm stops (``stopping``: the
+        catcher found the ball at rest) the ball is at rest across the face: the face
+        comes level as it stops, rather than tilting on against a drift the camera
+        cannot confirm."""
+        n = self._contact.normal_at(p)[1]
+        T = np.eye(3) - np.outer(n, n)
+        P = self.sensor.frames[-1].P_now
+
+        def dead_zone(u: np.ndarray, cov: np.ndarray) -> np.ndarray:
+            sigma = float(np.sqrt(max(np.linalg.eigvalsh(T @ cov @ T)[-1], 0.0)))
+            tau, size = REST_SIGMAS * sigma, float(np.linalg.norm(u))
+            return u * (0.0 if size <= tau else 1.0 - tau / size)
+
+        v_n = float(v @ n) * n
+        v_out = v_n if stopping else v_n + dead_zone(v - v_n, P[3:6, 3:6])
+        if self._rest_p is None:
+            self._rest_p = p.copy()
+        d = T @ (p - self._rest_p)
+        self._rest_p = self._rest_p + dead_zone(d, P[0:3, 0:3])
+        p_out = p + T @ (self._rest_p - p)  # across the face: the held point
+        return p_out, v_out
+
+    def _partial(self, t: float, sensed, catcher: Catcher):
+        """After the first contact of a partial match (``panda``: the ball bounces on
+        the face, 5-12 times, before it rests): the catcher reads the estimate, which
+        goes through every contact the paddle feels (a bounce is a new flight, a ball at
+        rest on the face stays on it: :mod:`paddlecatch.sensing.face_contact`), and
+        replans after a bounce as with perfect sensing (the episode's replans); stage
+        1's estimate-following offset is the first plan's and is dropped. While the
+        filter starts again (the ball struck the arm: its frames were gated), the last
+        estimate, in free flight."""
+        catcher.intercept_offset = None
+        if not np.isnan(sensed.p_world[0]):
+            self._coast = None
+            if self._felt_ticks * self.system.physics.dt >= RESTING_FELT_S:
+                return self._rest_deadband(sensed.p_world, sensed.v_world,
+                                           catcher.stop_started_t is not None)
+            self._rest_p = None
+            return sensed.p_world, sensed.v_world
+        dt = self.system.physics.dt
+        if self._coast is None:
+            last = self.sensor.last_estimate()
+            if last is None:
+                return sensed.p_world, sensed.v_world
+            self._coast = last
+        t_x, x = self._coast
+        for _ in range(int(round((t - t_x) / dt))):
+            x = flight_step(x, dt, self.planner_system.physics.g_world, self.sensor.k_drag_assumed)
+        self._coast = (t, x)
+        return x[0:3].copy(), x[3:6].copy()
 
     def _on_face(self, t, p, v, arm: ArmKinematics, catcher: Catcher, touched: bool):
         """The ball riding on the face (module docstring, 3), or the estimate."""
