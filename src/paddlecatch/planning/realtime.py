@@ -295,16 +295,14 @@ class _Search:
         (refining only around those that also pass the whole-motion screen was
         measured slower: most plans pass their first verification)."""
         n = len(self.cands)
-        self.evaluate(np.unique(np.r_[np.arange(0, n, strides[0]), n - 1]))
-        for level, stride in enumerate(strides[1:]):
+        self.evaluate(coarse_grid(n, strides))
+        for level in range(len(strides) - 1):
             finite = np.flatnonzero(np.isfinite(self.kappa))
             if not len(finite):
                 break
             count = keep[min(level, len(keep) - 1)]
             best = finite[np.lexsort((self.kappa[finite], score[finite]))[:count]]
-            radius = strides[level] - stride
-            offsets = np.arange(-radius, radius + 1, stride)
-            self.evaluate(np.unique(np.clip(best[:, None] + offsets[None, :], 0, n - 1)))
+            self.evaluate(level_window(best, strides, level, n))
 
     def pending(self, score: np.ndarray | None = None, below: float = np.inf) -> np.ndarray:
         """The candidates still to verify, in the order :meth:`lazy_stage2` takes them:
@@ -414,7 +412,7 @@ class _Search:
         the neighbourhoods of those that pass are refined level by level as
         :meth:`coarse_to_fine` does."""
         n = len(self.cands)
-        grid = np.unique(np.r_[np.arange(0, n, strides[0]), n - 1])
+        grid = coarse_grid(n, strides)
         self.evaluate(grid)
         seeds = self._best_passing(grid, keep[0])
         failed = ~np.isfinite(self.kappa[grid]) | self.tried[grid]  # the rest: passed or unknown
@@ -423,12 +421,10 @@ class _Search:
         off_grid = np.ones(n, dtype=bool)
         off_grid[grid] = False
         self.presumed_out |= off_grid & failed[below] & failed[above]
-        for level, stride in enumerate(strides[1:]):
+        for level in range(len(strides) - 1):
             if not len(seeds):
                 break
-            radius = strides[level] - stride
-            window = np.unique(np.clip(seeds[:, None] + np.arange(-radius, radius + 1, stride),
-                                       0, n - 1))
+            window = level_window(seeds, strides, level, n)
             self.presumed_out[window] = False
             self.evaluate(window)
             if level + 2 < len(strides):  # an intermediate level: its seeds pass whole
@@ -460,10 +456,8 @@ class _Search:
         n = len(self.cands)
         for _ in range(rounds):
             best = np.array([self.chosen])
-            for level, stride in enumerate(strides[1:]):
-                radius = strides[level] - stride
-                window = np.unique(np.clip(best[:, None] + np.arange(-radius, radius + 1, stride),
-                                           0, n - 1))
+            for level in range(len(strides) - 1):
+                window = level_window(best, strides, level, n)
                 self.presumed_out[window] = False  # a feasible plan's own neighbourhood
                 self.evaluate(window)
                 finite = window[np.isfinite(self.kappa[window])]
@@ -476,6 +470,19 @@ class _Search:
                 break
             plan = better
         return plan, tried
+
+
+def coarse_grid(n: int, strides) -> np.ndarray:
+    """The coarse level's candidates: every ``strides[0]``-th of ``n``, and the last."""
+    return np.unique(np.r_[np.arange(0, n, strides[0]), n - 1])
+
+
+def level_window(seeds: np.ndarray, strides, level: int, n: int) -> np.ndarray:
+    """The candidates level ``level + 1`` screens around ``seeds``: within +-
+    (previous stride - this stride), at this stride, clipped to the ``n`` candidates."""
+    stride = strides[level + 1]
+    radius = strides[level] - stride
+    return np.unique(np.clip(seeds[:, None] + np.arange(-radius, radius + 1, stride), 0, n - 1))
 
 
 def tip_motion(system: CatchSystem, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray):
