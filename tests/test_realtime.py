@@ -266,3 +266,37 @@ def test_feasibility_map_sets_aside_only_intercepts_that_fail(system):
                          rows=aside, ball_path=fast.path, path_t0=0.0, path_dt=sy.physics.dt)
     assert not passes(sy, exact).any()
     assert agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast)
+
+
+@pytest.mark.parametrize("seed", [63, 65])
+def test_calibrated_screen_sets_aside_only_intercepts_that_fail(system, seed, monkeypatch):
+    """Underhand tosses whose best-conditioned stretch turns the face a few per cent too
+    fast in stage 2: the 5 ms screen passes it, the exact rollout does not. Once one
+    exact rollout has failed, its ratio to the screen sets its neighbours aside: every
+    candidate so set aside fails the exact whole rollout, the plan is the exhaustive
+    search's, and it takes fewer exact rollouts than without the correction."""
+    import paddlecatch.planning.realtime as rt
+    from paddlecatch.planning.intercept import passes
+
+    sc = get_scenario("random", seed, "toss")
+    sy, ball = with_start_pose(system, sc), sc.initial_state()
+    searches = []
+    original = rt._Search.calibrate
+
+    def spy(self):
+        searches.append(self)
+        return original(self)
+
+    monkeypatch.setattr(rt._Search, "calibrate", spy)
+    fast = plan_realtime(sy, ball)
+    search = searches[-1]
+    aside = np.flatnonzero(search.deferred)
+    assert len(aside) >= 5
+    exact = fast_rollout(sy, sy.q_start, 0.0, search.cands.face, search.spline, search.ball_ref,
+                         rows=aside, ball_path=fast.path, path_t0=0.0, path_dt=sy.physics.dt)
+    assert not passes(sy, exact).any()
+    assert agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast)
+    monkeypatch.setattr(rt, "CALIBRATE_WINDOW", 0)
+    plain = plan_realtime(sy, ball)
+    assert plain.plan.t_c == fast.plan.t_c
+    assert fast.counts["whole_rollouts"] < plain.counts["whole_rollouts"]

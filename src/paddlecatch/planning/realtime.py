@@ -21,7 +21,10 @@ fewer ticks:
    folds onto the base, the arm whips or dips below the ground in stage 2)
    feasibility is **mapped** along the path (:meth:`_Search.map_feasibility`):
    the coarse level's candidates are screened whole, those between two that
-   fail are set aside, and the neighbourhoods of the best that pass refined;
+   fail are set aside, and the neighbourhoods of the best that pass refined.
+   Each exact rollout also **calibrates** the screen near it
+   (:meth:`_Search.calibrate`): a candidate whose screened records, corrected by
+   the nearest exact rollout's, fail a check is set aside as well;
 4b. **polish**: when the plan was found where the search was coarse (the best
    screened candidates failed after the intercept), its own neighbourhood is
    refined level by level and any better candidate there verified
@@ -119,6 +122,14 @@ WHOLE_SCREEN_CHUNK = 4  # candidates per round of that screen (in the order they
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
 REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
 BINDING_PICKS = 8  # stretches of the path whose gentlest candidates may word an infeasible plan
+CALIBRATE_WINDOW = 12  # candidates: a verified one corrects the whole screen this far (0: off)
+# the records the whole-motion screen and the exact rollout are compared on, their bound
+# (PlannerConfig field) and its sense: +1 the record must stay under it, -1 above it
+_CALIBRATED = (("turning_deceleration", "max_compliance_slip", 1),
+               ("min_self_clearance", "self_clearance", -1),
+               ("min_arm_clearance", "arm_clearance", -1),
+               ("min_ball_clearance", "ball_clearance", -1),
+               ("min_robot_height", "min_robot_height", -1))
 
 
 class _Problem:
@@ -174,6 +185,11 @@ class _Search:
         self.batch = max(1, min(LAZY_BATCH, numba.get_num_threads()))
         # set aside by map_feasibility: between coarse candidates that both fail whole
         self.presumed_out = np.zeros(len(self.cands), dtype=bool)
+        # the whole-motion screen's records (_CALIBRATED) and the exact rollouts' (nan: not
+        # yet); set aside by their comparison (see calibrate)
+        self.screened_records = np.full((len(self.cands), len(_CALIBRATED)), np.nan)
+        self.exact_records = np.full((len(self.cands), len(_CALIBRATED)), np.nan)
+        self.deferred = np.zeros(len(self.cands), dtype=bool)
         if problem.prescreen is not None:  # candidates no motion within the limits can reach
             keep = problem.ratio(match) <= problem.prescreen.bound if keep is None else keep
             self.kappa[~keep] = np.inf
@@ -255,13 +271,60 @@ class _Search:
         screen = self.problem.screen_whole
         if (self._stage1 is None or screen is not self.screen
                 or not self._has_stage1[rows].all()):
-            return self.rollout(rows, stage1_only=False, system=screen)[1]
-        stage2 = fast_rollout(screen, self.q0, self.t0, self.cands.face, self.spline,
-                              self.ball_ref, dq0=self.dq0, ddq0=self.ddq0, rows=rows,
-                              stop_at_collision=True, resume=self._state.take(rows),
-                              **self.problem.path)
-        stage1 = RolloutResult(*(x[rows] for x in self._stage1))
-        return self._passes(screen, join_stages(stage1, stage2), False)
+            result, ok = self.rollout(rows, stage1_only=False, system=screen)
+        else:
+            stage2 = fast_rollout(screen, self.q0, self.t0, self.cands.face, self.spline,
+                                  self.ball_ref, dq0=self.dq0, ddq0=self.ddq0, rows=rows,
+                                  stop_at_collision=True, resume=self._state.take(rows),
+                                  **self.problem.path)
+            result = join_stages(RolloutResult(*(x[rows] for x in self._stage1)), stage2)
+            ok = self._passes(screen, result, False)
+        self.screened_records[rows] = _records(result)
+        return ok
+
+    def calibrate(self) -> None:
+        """Set aside (``deferred``: verified only when nothing else passes) the
+        candidates that passed the whole-motion screen but whose records, corrected
+        by the nearest exact rollout within ``CALIBRATE_WINDOW`` candidates, fail a
+        check. The screen's error varies smoothly along the path: it reads the
+        face's turning 2-9 % low and the clearances a few millimetres off where
+        they bind, so a stretch whose first exact rollout fails a check by a little
+        passes the screen and failed the exact rollout candidate after candidate.
+        The correction: the exact rollout's ratio to the screen for the turning,
+        their difference for a clearance."""
+        if self.follow_through or not CALIBRATE_WINDOW:
+            return
+        known = np.flatnonzero(~np.isnan(self.exact_records[:, 0])
+                               & ~np.isnan(self.screened_records[:, 0]))
+        todo = np.flatnonzero(self.whole_ok & ~self.tried & ~self.deferred)
+        if not len(known) or not len(todo):
+            return
+        # each candidate's nearest exact rollout
+        at = np.clip(np.searchsorted(known, todo), 1, len(known)) if len(known) > 1 else None
+        if at is None:
+            near = np.full(len(todo), known[0])
+        else:
+            left, right = known[at - 1], known[np.minimum(at, len(known) - 1)]
+            near = np.where(np.abs(todo - left) <= np.abs(right - todo), left, right)
+        close = np.abs(todo - near) <= CALIBRATE_WINDOW
+        todo, near = todo[close], near[close]
+        if not len(todo):
+            return
+        cfg = self.system.planner
+        fails = np.zeros(len(todo), dtype=bool)
+        for c, (_, bound_name, sense) in enumerate(_CALIBRATED):
+            bound = getattr(cfg, bound_name)
+            if bound_name == "max_compliance_slip":  # the check's slip is contact_lag times it
+                bound = bound / cfg.contact_lag
+            screened, exact = self.screened_records[todo, c], self.exact_records[near, c]
+            ref = self.screened_records[near, c]
+            if sense > 0:  # the turning: scaled by the exact / screened ratio
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    predicted = screened * np.where(ref > 0, exact / ref, 1.0)
+                fails |= predicted > bound
+            else:  # a clearance: shifted by the exact - screened difference
+                fails |= np.isfinite(exact) & np.isfinite(ref) & (screened + exact - ref < bound)
+        self.deferred[todo[fails]] = True
 
     def evaluate(self, rows: np.ndarray) -> None:
         """Screened stage-1 condition numbers of ``rows`` (inf where the screen rejects;
@@ -310,21 +373,23 @@ class _Search:
         condition number under ``below``; by (``score``, then) condition number, those
         the screen puts past the limit margin (only within its slack) last."""
         order = np.flatnonzero(np.isfinite(self.kappa) & ~self.tried & ~self.presumed_out
-                               & (self.kappa < below))
+                               & ~self.deferred & (self.kappa < below))
         keys = (self.kappa[order],) + (() if score is None else (score[order],))
         return order[np.lexsort(keys + (self.edge[order],))]
 
     def screen_whole(self, rows: np.ndarray) -> np.ndarray:
         """Screen the whole motion (stage 1 and 2 at ``WHOLE_SCREEN_DT``) of the
         ``rows`` not screened whole yet; those it rejects are out (as in
-        :meth:`evaluate`). Returns the mask of ``rows`` that passed it."""
+        :meth:`evaluate`). Returns the mask of ``rows`` that passed it and that
+        :meth:`calibrate` has not set aside."""
         rows = np.asarray(rows, dtype=np.int64)
         todo = rows[~self.whole_ok[rows] & ~self.tried[rows] & np.isfinite(self.kappa[rows])]
         if len(todo):
             ok = self._screen_rollout(todo)
             self.kappa[todo[~ok]] = np.inf
             self.whole_ok[todo[ok]] = True
-        return self.whole_ok[rows] & np.isfinite(self.kappa[rows])
+            self.calibrate()
+        return self.whole_ok[rows] & np.isfinite(self.kappa[rows]) & ~self.deferred[rows]
 
     def _screened_first(self, order: np.ndarray, give_up: float = np.inf
                         ) -> tuple[np.ndarray, int]:
@@ -379,6 +444,7 @@ class _Search:
             result, ok = self.rollout(rows, stage1_only=False)
             self.tried[rows] = True
             tried += len(rows)
+            self.exact_records[rows] = _records(result)
             if ok.any():
                 i = int(np.flatnonzero(ok)[0])
                 best = int(rows[i])
@@ -388,6 +454,7 @@ class _Search:
                 return make_plan(self.cands, self.spline, self.ball_ref, best, exact,
                                  result.q_contact[i], match=self.match), tried
             failed += len(rows)
+            self.calibrate()
             if failed >= SCREEN_STAGE2_AFTER and not self.mapped:
                 self.whole_first = True
                 self._map(score, below, map_feasibility)
@@ -470,6 +537,11 @@ class _Search:
                 break
             plan = better
         return plan, tried
+
+
+def _records(result: RolloutResult) -> np.ndarray:
+    """(B, len(_CALIBRATED)) the records :meth:`_Search.calibrate` compares."""
+    return np.stack([getattr(result, name) for name, _, _ in _CALIBRATED], axis=1)
 
 
 def coarse_grid(n: int, strides) -> np.ndarray:
@@ -582,9 +654,11 @@ def _plan(system, ball, t_now, q_now, strides, keep, dq_now, ddq_now, face):
             map_feasibility=lambda: search.map_feasibility(strides, keep), screen_first=True)
         if plan is not None:
             plan, tried = search.polish(plan, strides, tried)
-        elif np.isnan(search.kappa).any() or search.presumed_out.any():
+        elif (np.isnan(search.kappa).any() or search.presumed_out.any()
+              or search.deferred.any()):
             # never call unreachable on a shortcut: every candidate screened and verified
             search.presumed_out[:] = False
+            search.deferred[:] = False
             search.prune_lagging(np.flatnonzero(np.isnan(search.kappa)))
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
             plan, more = search.lazy_stage2()
