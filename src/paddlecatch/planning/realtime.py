@@ -761,7 +761,7 @@ def _partial_match(problem: _Problem, strides, keep, counts):
         search.coarse_to_fine(strides, keep, speed)  # stage 1 alone
         counts[f"partial_{search.match:.1f}_passed"] = int(np.sum(np.isfinite(search.kappa)))
         # then stage 1 with the follow-through, least relative speed first
-        plan, tried = search.lazy_stage2(score=speed)
+        plan, _ = search.lazy_stage2(score=speed)
         if plan is None and np.isnan(search.kappa).any():  # no level dismissed on a shortcut
             search.evaluate(np.flatnonzero(np.isnan(search.kappa)))
             plan, _ = search.lazy_stage2(score=speed)
