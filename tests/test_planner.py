@@ -80,3 +80,66 @@ def test_plan_meets_the_ball_with_its_velocity(system):
     # the catching face is the one needing less rotation from the start pose
     n0 = system.robot.tip_pose(system.q_start).n_world * plan.face
     assert n0 @ plan.n_c >= 0
+
+
+@pytest.mark.parametrize("profile", ["system", "panda_system"])
+def test_passes_is_the_and_of_every_accept_check(profile, request):
+    """The planner's one-comparison ``passes`` gives accept's masks: on records spread
+    around every threshold, with NaN and infinities, in every mode, the same
+    candidates pass and the same failures are counted per check, in accept's order."""
+    from paddlecatch.planning.rollout import RolloutResult
+    from paddlecatch.planning.screen import screen_system
+
+    base = request.getfixturevalue(profile)
+    rng = np.random.default_rng(3)
+    B = 400
+    for system in (base, screen_system(base)):
+        cfg = system.planner
+        lim = system.profile.limits
+        near = {  # field: a value its threshold is near
+            "max_position_error": cfg.max_track_error, "max_normal_error": cfg.max_normal_error,
+            "contact_position_error": cfg.contact_position_error,
+            "contact_velocity_error": cfg.contact_velocity_error,
+            "contact_normal_error": cfg.contact_normal_error,
+            "min_disc_height": cfg.min_disc_clearance,
+            "max_normal_speed_error": cfg.normal_speed_margin * system.physics.stickiness,
+            "min_joint_margin": cfg.min_joint_margin, "min_self_clearance": cfg.self_clearance,
+            "min_arm_clearance": cfg.arm_clearance, "min_robot_height": cfg.min_robot_height,
+            "min_ball_clearance": cfg.ball_clearance,
+            "turning_deceleration": cfg.max_compliance_slip / cfg.contact_lag,
+        }
+        fields = {}
+        for name in RolloutResult._fields:
+            if name in near:
+                good, bad = (1.3, 0.7) if name.startswith("min_") else (0.7, 1.3)
+                x = (near[name] * rng.choice([good, 1.0, bad], B, p=[0.92, 0.05, 0.03])
+                     + rng.normal(0, 1e-4, B))
+                x[rng.random(B) < 0.005] = np.nan
+                x[rng.random(B) < 0.005] = np.inf
+                x[rng.random(B) < 0.005] = -np.inf
+            elif name in ("max_joint_speed", "max_joint_accel", "max_joint_jerk"):
+                scale = {"max_joint_speed": lim.dq_max, "max_joint_accel": lim.ddq_max,
+                         "max_joint_jerk": lim.dddq_max}[name]
+                top = cfg.limit_margin if system.profile.enforce_limits else cfg.max_speed_ratio
+                x = scale * rng.uniform(0.0, 1.005 * top, (B, 7))
+                x[rng.random((B, 7)) < 0.002] = np.nan
+            elif name == "q_contact":
+                x = rng.normal(size=(B, 7))
+            elif name == "J_task_contact":
+                x = rng.normal(size=(B, 5, 7))
+            else:
+                raise AssertionError(f"a record the test does not know: {name}")
+            fields[name] = x
+        result = RolloutResult(**fields)
+        for stage1_only in (False, True):
+            for follow in (False, True):
+                checks = planner.accept(system, result, stage1_only=stage1_only)
+                if follow:
+                    checks.pop("keeps_ball_on_paddle", None)
+                expected = np.all(np.stack(list(checks.values())), axis=0)
+                counted: dict[str, int] = {}
+                ok = planner.passes(system, result, stage1_only, follow, counted)
+                assert np.array_equal(ok, expected)
+                assert list(counted) == list(checks)
+                assert counted == {k: int(np.sum(~m)) for k, m in checks.items()}
+                assert 0 < ok.sum() < B  # the records straddle the thresholds

@@ -26,7 +26,9 @@ import numpy as np
 from paddlecatch.ball.physics import predict_flight
 from paddlecatch.ball.state import BallState
 from paddlecatch.control.references import BallStopReference, InterceptSpline
+from paddlecatch.identity_cache import by_identity
 from paddlecatch.planning.candidates import Candidates, make_candidates, references
+from paddlecatch.planning.check_kernel import count_failures
 from paddlecatch.planning.rollout import RolloutResult, rollout
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.robot.kinematics import condition_numbers
@@ -169,18 +171,95 @@ def passes(system: CatchSystem, result: RolloutResult, stage1_only: bool = False
     ``follow_through`` lets the ball bounce: no check that it stays on the paddle).
 
     ``failures``: a dict that counts, per check, the candidates that fail it
-    (a candidate counts for every check it fails)."""
-    checks = accept(system, result, stage1_only=stage1_only)
-    if follow_through:
-        checks.pop("keeps_ball_on_paddle", None)
-    masks = list(checks.values())
+    (a candidate counts for every check it fails).
+
+    The same masks as :func:`accept` (``tests/test_planner.py`` compares them,
+    NaN and infinities included), in one compiled pass
+    (:func:`paddlecatch.planning.check_kernel.bad_checks`): the planner asks this
+    after every batch of rollouts, and accept's dozen small-array expressions
+    per call added up."""
+    table = _check_table(system)
+    B = len(result.max_position_error)
+    limits_ok = within_limits(system, result) if system.profile.enforce_limits else _NO_ROWS
+    active = table.active[2 * bool(stage1_only) + bool(follow_through)]
+    counts = np.zeros(len(table.names), dtype=np.int64)
+    ok = count_failures(tuple(getattr(result, name) for name in table.fields), table.scale,
+                        table.sign, table.threshold, table.check_of, result.max_joint_speed,
+                        table.whip_limit, table.whip, limits_ok, table.limits, active, counts,
+                        np.empty(B, dtype=bool))
     if failures is not None:
-        for name, mask in zip(checks, masks):
-            failures[name] = failures.get(name, 0) + len(mask) - int(np.count_nonzero(mask))
-    ok = masks[0].copy()
-    for mask in masks[1:]:
-        ok &= mask
+        for name, on, n in zip(table.names, active, counts.tolist()):
+            if on:
+                failures[name] = failures.get(name, 0) + n
     return ok
+
+
+_NO_ROWS = np.zeros(0, dtype=bool)
+_STAGE2_CHECKS = ("keeps_ball_on_paddle", "robust_to_contact_lag")  # not in a stage-1 rollout
+
+
+@dataclass(frozen=True)
+class _CheckTable:
+    """:func:`accept`'s checks of one system as arrays: record ``fields[m]`` (times
+    ``scale[m]``, then ``sign[m]``) must be at most ``threshold[m]``, else check
+    ``check_of[m]`` of ``names`` fails; ``whip`` is the check on the joint speeds,
+    against ``whip_limit`` (7,) [rad/s]; ``limits``: the index of within_limits
+    (``panda``; -1: none); ``active[2 stage1_only + follow_through]``: the mask of
+    the checks of that mode (see :func:`count_failures`)."""
+
+    fields: tuple[str, ...]
+    scale: np.ndarray
+    sign: np.ndarray
+    threshold: np.ndarray
+    check_of: np.ndarray
+    names: tuple[str, ...]
+    whip: int
+    whip_limit: np.ndarray
+    limits: int
+    active: tuple[np.ndarray, ...]
+
+
+@by_identity
+def _check_table(system: CatchSystem) -> _CheckTable:
+    cfg = system.planner
+    under, over = 1.0, -1.0  # at most the bound / at least it
+    rows = [  # (check, record, sense, bound), in accept's order
+        ("tracks_whole_path", "max_position_error", under, cfg.max_track_error),
+        ("tracks_whole_path", "max_normal_error", under, cfg.max_normal_error),
+        ("meets_ball", "contact_position_error", under, cfg.contact_position_error),
+        ("meets_ball", "contact_velocity_error", under, cfg.contact_velocity_error),
+        ("meets_ball", "contact_normal_error", under, cfg.contact_normal_error),
+        ("disc_above_ground", "min_disc_height", over, cfg.min_disc_clearance),
+        ("keeps_ball_on_paddle", "max_normal_speed_error", under,
+         cfg.normal_speed_margin * system.physics.stickiness),
+        ("within_joint_range", "min_joint_margin", over, cfg.min_joint_margin),
+        ("no_whip", None, under, 0.0),
+        ("clear_of_ball_path", "min_ball_clearance", over, cfg.ball_clearance),
+        ("no_self_collision", "min_self_clearance", over, cfg.self_clearance),
+        ("no_arm_collision", "min_arm_clearance", over, cfg.arm_clearance),
+        ("robot_above_ground", "min_robot_height", over, cfg.min_robot_height),
+        ("robust_to_contact_lag", "turning_deceleration", under, cfg.max_compliance_slip),
+    ]
+    names = tuple(dict.fromkeys(name for name, *_ in rows))
+    if system.profile.enforce_limits:
+        names = (*names, "within_limits")
+    active = tuple(
+        np.array([not ((stage1_only and name in _STAGE2_CHECKS)
+                       or (follow_through and name == "keeps_ball_on_paddle"))
+                  for name in names])
+        for stage1_only in (False, True) for follow_through in (False, True))
+    scalar = [r for r in rows if r[1] is not None]
+    sign = np.array([r[2] for r in scalar])
+    return _CheckTable(
+        fields=tuple(r[1] for r in scalar),
+        # the turning as the slip it leaves, as accept scales it
+        scale=np.array([cfg.contact_lag if r[1] == "turning_deceleration" else 1.0
+                        for r in scalar]),
+        sign=sign, threshold=sign * np.array([r[3] for r in scalar], dtype=float),
+        check_of=np.array([names.index(r[0]) for r in scalar], dtype=np.int64), names=names,
+        whip=names.index("no_whip"),
+        whip_limit=cfg.max_speed_ratio * system.profile.limits.dq_max,
+        limits=names.index("within_limits") if "within_limits" in names else -1, active=active)
 
 
 def limit_ratios(system: CatchSystem, result: RolloutResult) -> np.ndarray:

@@ -190,6 +190,7 @@ class _Search:
         self.screened_records = np.full((len(self.cands), len(_CALIBRATED)), np.nan)
         self.exact_records = np.full((len(self.cands), len(_CALIBRATED)), np.nan)
         self.deferred = np.zeros(len(self.cands), dtype=bool)
+        self._exact_known = False  # some exact rollout has recorded exact_records
         if problem.prescreen is not None:  # candidates no motion within the limits can reach
             keep = problem.ratio(match) <= problem.prescreen.bound if keep is None else keep
             self.kappa[~keep] = np.inf
@@ -292,7 +293,7 @@ class _Search:
         passes the screen and failed the exact rollout candidate after candidate.
         The correction: the exact rollout's ratio to the screen for the turning,
         their difference for a clearance."""
-        if self.follow_through or not CALIBRATE_WINDOW:
+        if self.follow_through or not CALIBRATE_WINDOW or not self._exact_known:
             return
         known = np.flatnonzero(~np.isnan(self.exact_records[:, 0])
                                & ~np.isnan(self.screened_records[:, 0]))
@@ -445,6 +446,7 @@ class _Search:
             self.tried[rows] = True
             tried += len(rows)
             self.exact_records[rows] = _records(result)
+            self._exact_known = True
             if ok.any():
                 i = int(np.flatnonzero(ok)[0])
                 best = int(rows[i])
