@@ -34,11 +34,9 @@ def count_failures(records, scale, sign, threshold, check_of, joint_speed, whip_
                 bad[whip] = True
         if limits >= 0 and not limits_ok[b]:
             bad[limits] = True
-        m = 0
-        for rec in records:  # a homogeneous tuple: unrolled by numba
+        for m, rec in enumerate(records):  # a tuple of arrays of one type
             if not sign[m] * (rec[b] * scale[m]) <= threshold[m]:
                 bad[check_of[m]] = True
-            m += 1
         row_ok = True
         for k in range(K):
             if active[k] and bad[k]:
