@@ -303,6 +303,26 @@ def test_kernels_match_numpy(cm):
         assert part == parts[int(np.argmin(ground[n]))]
 
 
+def test_capped_clearance_is_the_exact_minimum_under_the_cap(cm):
+    """The planner's culled clearance equals min(cap, every pair's clearance) for the
+    paddle side's and the forearm's pairs, on random configurations (many of them
+    in collision or near it) and caps from 0 to beyond every gap: what it skips
+    never lowers the minimum."""
+    rng = np.random.default_rng(5)
+    q = np.concatenate([_random_q(rng, 150), _random_q(rng, 150, shrink=0.3)])
+    out_self, out_arm = np.empty(len(cm.self_pairs)), np.empty(len(cm.arm_pairs))
+    below = 0
+    for n in range(len(q)):
+        ak, bk, Rk, pk = _kernel_state(cm, q[n])
+        for pairs, out in ((cm.self_pairs, out_self), (cm.arm_pairs, out_arm)):
+            args = (ak, bk, cm.radius, pairs, pk, Rk, cm.disc_radius, cm.disc_thickness)
+            CK.pair_clearances_into(*args, out)
+            for cap in (0.0, 0.01, 0.05, 0.3, 10.0):
+                assert CK.self_collision_clearance_capped(*args, cap) == min(cap, out.min())
+            below += out.min() < 0.05
+    assert 50 < below < 2 * len(q)  # near pairs were there to find, and far ones to skip
+
+
 # --- distance primitives -------------------------------------------------------
 
 def _segment_cases(rng):

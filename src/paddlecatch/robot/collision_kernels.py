@@ -112,6 +112,20 @@ def point_segment_closest(p, a, b):
 
 
 @njit(**JIT)
+def _point_segment_distance(p0, p1, p2, a, b):
+    """Distance [m] from the point (p0, p1, p2) to segment a-b (as
+    :func:`point_segment_closest`, without an array for the point)."""
+    d0, d1, d2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    denom = d0 * d0 + d1 * d1 + d2 * d2
+    t = 0.0
+    if denom > _EPS:
+        t = ((p0 - a[0]) * d0 + (p1 - a[1]) * d1 + (p2 - a[2]) * d2) / denom
+        t = min(max(t, 0.0), 1.0)
+    x0, x1, x2 = p0 - a[0] - t * d0, p1 - a[1] - t * d1, p2 - a[2] - t * d2
+    return np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+
+
+@njit(**JIT)
 def segment_segment_distance(a0, b0, a1, b1):
     """(distance [m], s, t) between segments a0-b0 and a1-b1; the closest points are
     a0 + s (b0 - a0) and a1 + t (b1 - a1). Ericson 5.1.9; parallel segments take s = 0."""
@@ -290,45 +304,51 @@ def self_collision_clearance_capped(a_world, b_world, radius, pairs, p_disc, R_d
     (capsules: the distance of their segments' midpoints less both half-lengths and
     radii; the disc: as there) reaches the smallest clearance so far - ``cap`` to
     begin with - are skipped, so a planner that only asks whether the clearance
-    falls below a threshold under ``cap`` pays for the near pairs alone."""
+    falls below a threshold under ``cap`` pays for the near pairs alone. The result
+    does not depend on what is skipped: only pairs that cannot lower it are."""
     C = radius.shape[0]
     bound = np.sqrt(disc_radius * disc_radius + 0.25 * disc_thickness * disc_thickness)
-    # one sphere around every part on the pairs' first side (the paddle side and the
-    # forearm): a link on the second side farther than the cap from it is skipped
-    # with all its pairs
-    c0, c1, c2, n_pts = 0.0, 0.0, 0.0, 0
+    # each part once (one buffer: a few allocations cost as much as the work): columns
+    # 0-2 its midpoint, 3 its extent about it (half-length and radius), 4 / 5 whether
+    # it is on the pairs' first / second side, 6 whether it is far (below)
+    part = np.zeros((C + 1, 7))
     for k in range(pairs.shape[0]):
-        i = pairs[k, 0]
+        part[pairs[k, 0], 4] = 1.0
+        part[pairs[k, 1], 5] = 1.0
+    for i in range(C + 1):
+        if part[i, 4] == 0.0 and part[i, 5] == 0.0:
+            continue
         if i == C:
-            c0, c1, c2, n_pts = c0 + p_disc[0], c1 + p_disc[1], c2 + p_disc[2], n_pts + 1
+            part[i, 0], part[i, 1], part[i, 2] = p_disc[0], p_disc[1], p_disc[2]
+            part[i, 3] = bound
         else:
-            c0 += a_world[i, 0] + b_world[i, 0]
-            c1 += a_world[i, 1] + b_world[i, 1]
-            c2 += a_world[i, 2] + b_world[i, 2]
-            n_pts += 2
-    centre = np.array([c0 / n_pts, c1 / n_pts, c2 / n_pts])
+            half = 0.0
+            for r in range(3):
+                part[i, r] = 0.5 * (a_world[i, r] + b_world[i, r])
+                half += (b_world[i, r] - a_world[i, r]) ** 2
+            part[i, 3] = 0.5 * np.sqrt(half) + radius[i]
+    # one sphere around the parts on the pairs' first side (the paddle side, the
+    # forearm): a part on the second side farther than the cap from it is skipped with
+    # all its pairs
+    c0, c1, c2, n_first = 0.0, 0.0, 0.0, 0
+    for i in range(C + 1):
+        if part[i, 4] != 0.0:
+            c0, c1, c2, n_first = c0 + part[i, 0], c1 + part[i, 1], c2 + part[i, 2], n_first + 1
+    c0, c1, c2 = c0 / n_first, c1 / n_first, c2 / n_first
     reach = 0.0
-    for k in range(pairs.shape[0]):
-        i = pairs[k, 0]
-        if i == C:
-            e = np.sqrt((p_disc[0] - centre[0]) ** 2 + (p_disc[1] - centre[1]) ** 2
-                        + (p_disc[2] - centre[2]) ** 2) + bound
-        else:
-            e = max(np.sqrt((a_world[i, 0] - centre[0]) ** 2 + (a_world[i, 1] - centre[1]) ** 2
-                            + (a_world[i, 2] - centre[2]) ** 2),
-                    np.sqrt((b_world[i, 0] - centre[0]) ** 2 + (b_world[i, 1] - centre[1]) ** 2
-                            + (b_world[i, 2] - centre[2]) ** 2)) + radius[i]
-        reach = max(reach, e)
-    far = np.zeros(C + 1, dtype=np.bool_)
-    for k in range(pairs.shape[0]):
-        j = pairs[k, 1]
-        if j < C:
-            _, d_link = point_segment_closest(centre, a_world[j], b_world[j])
-            far[j] = d_link - radius[j] - reach >= cap
+    for i in range(C + 1):
+        if part[i, 4] != 0.0:
+            reach = max(reach, np.sqrt((part[i, 0] - c0) ** 2 + (part[i, 1] - c1) ** 2
+                                       + (part[i, 2] - c2) ** 2) + part[i, 3])
+    for j in range(C):
+        if part[j, 5] != 0.0:
+            d_link = _point_segment_distance(c0, c1, c2, a_world[j], b_world[j])
+            if d_link - radius[j] - reach >= cap:
+                part[j, 6] = 1.0
     worst = cap
     for k in range(pairs.shape[0]):
         i, j = pairs[k, 0], pairs[k, 1]
-        if far[j]:
+        if part[j, 6] != 0.0:
             continue
         if i == C or j == C:
             m = j if i == C else i
@@ -336,16 +356,9 @@ def self_collision_clearance_capped(a_world, b_world, radius, pairs, p_disc, R_d
             if d_centre - bound - radius[m] >= worst:
                 continue
         else:
-            d2, h = 0.0, 0.0
-            for r in range(3):
-                mid = 0.5 * (a_world[i, r] + b_world[i, r] - a_world[j, r] - b_world[j, r])
-                d2 += mid * mid
-            li, lj = 0.0, 0.0
-            for r in range(3):
-                li += (b_world[i, r] - a_world[i, r]) ** 2
-                lj += (b_world[j, r] - a_world[j, r]) ** 2
-            h = 0.5 * (np.sqrt(li) + np.sqrt(lj))
-            if np.sqrt(d2) - h - radius[i] - radius[j] >= worst:
+            gap = np.sqrt((part[i, 0] - part[j, 0]) ** 2 + (part[i, 1] - part[j, 1]) ** 2
+                          + (part[i, 2] - part[j, 2]) ** 2)
+            if gap - part[i, 3] - part[j, 3] >= worst:
                 continue
         c = pair_clearance(i, j, a_world, b_world, radius, p_disc, R_disc, disc_radius,
                            disc_thickness)
