@@ -42,7 +42,11 @@ PARTIAL_SCREEN_LIMIT_SLACK = 1.0
 # follow-through (10 do at 0.1 s); the 1 ms rollout that verifies the choice unrolls all of it.
 PARTIAL_SCREEN_FOLLOW = 0.2  # s
 SCREEN_SPEED_SLACK = 1.1  # the screen's joint speed bound, in the planner's
-SCREEN_COLLISION_STEPS = 2  # the screen checks the body every this many of its steps
+SCREEN_COLLISION_STEPS = 4  # the screen checks the body every this many of its steps
+# (20 ms at 5 ms: 14 % less planning time than every other step, the same choices on
+# 300 throws of each profile; the exact rollout that verifies a choice checks every 4 ms)
+SCREEN_HOLD_TIME = 0.0  # s the screen's stage 2 goes on past the slowdown (the exact
+# rollout: planner.hold_time); the ball is at rest then, nothing turns and the arm settles
 SCREEN_CLEARANCE_SLACK = 0.002  # m the screen's clearances may fall below the planner's (to 0)
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
@@ -84,8 +88,10 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT,
         arm_clearance=max(0.0, p.arm_clearance - SCREEN_CLEARANCE_SLACK),
         min_robot_height=max(0.0, p.min_robot_height - SCREEN_CLEARANCE_SLACK),
         normal_speed_margin=1e9,
-        # and checks the body every other coarse step (the exact rollout, every 4 ms)
-        collision_dt=max(p.collision_dt, SCREEN_COLLISION_STEPS * dt))
+        # and checks the body every SCREEN_COLLISION_STEPS coarse steps (the exact
+        # rollout, every 4 ms)
+        collision_dt=max(p.collision_dt, SCREEN_COLLISION_STEPS * dt),
+        hold_time=min(p.hold_time, SCREEN_HOLD_TIME))
     screen = dataclasses.replace(
         system, physics=dataclasses.replace(system.physics, dt=dt), planner=planner,
         controller=dataclasses.replace(system.controller, gains=gains))
