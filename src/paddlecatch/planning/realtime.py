@@ -11,7 +11,7 @@ fewer ticks:
 3. **coarse to fine** on the *screen* - stage 1 unrolled at 5 ms
    (:func:`paddlecatch.planning.screen.screen_system`), which gives the
    condition number and the peak joint motion closely - for every 6th candidate
-   (12th, 3rd for many), then for every candidate near the 3 best;
+   (12th, 3rd for many), then for every candidate near the 2 best;
 4. **verification**: whole 1 ms rollouts of the screened candidates in order of
    condition number, one per rollout thread at a time, until one passes every check;
    the plan carries that rollout's own condition number. Each is first screened
@@ -578,7 +578,7 @@ def default_strides(n: int) -> tuple[int, ...]:
 
 def plan_realtime(
     system: CatchSystem, ball: BallState, t_now: float = 0.0, q_now: np.ndarray | None = None,
-    strides: tuple[int, ...] | None = None, keep: tuple[int, ...] = (3,),
+    strides: tuple[int, ...] | None = None, keep: tuple[int, ...] = (2,),
     dq_now: np.ndarray | None = None, ddq_now: np.ndarray | None = None, face: int | None = None,
 ) -> PlanResult:
     """Plan an intercept for ``ball`` at ``t_now`` [s] with the arm at ``q_now``.
