@@ -51,8 +51,10 @@ from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import plan_intercept
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.rollout import rollout, rollout_each
+from paddlecatch.sensing.config import sensing_config
 
 REPORT_DEMOS = ("drop-down", "side", "other-side")  # the numpy loop takes ~1 min each
+REPLAN_LOBS = 12  # gentle lobs (seeds 0..) whose camera episodes give the replan row
 
 
 def agrees(exhaustive, fast) -> bool:
@@ -122,6 +124,48 @@ def planning_rows(base, repeats: int, n_random: int) -> list[dict]:
     # every plan above pooled: what a controller planning these throws sees
     rows.append(_row("all plans", pooled_fast, pooled_full, pooled_agree))
     return rows
+
+
+def replan_rows(base, repeats: int) -> dict:
+    """The replans of the camera's catcher (100 Hz, 3 mm, 20 ms, no drag; every plan
+    after an episode's first: from the estimate in flight, while the arm waits or
+    from a moving arm):
+    their inputs are recorded in the camera episodes of the report's demos and of
+    ``REPLAN_LOBS`` gentle lobs, then each is timed as the random throws are, at the
+    faster of ``repeats`` passes (at least 2) over all of them."""
+    from paddlecatch import sensed_catch
+
+    calls = []
+    original = sensed_catch.plan_realtime
+
+    def recording(system, ball, t_now=0.0, q_now=None, **kwargs):
+        calls.append((system, ball, t_now, q_now, kwargs))
+        return original(system, ball, t_now, q_now, **kwargs)
+
+    scenarios = [NAMED_SCENARIOS[name] for name in REPORT_DEMOS] + [
+        get_scenario("random", seed, "gentle") for seed in range(REPLAN_LOBS)]
+    replans = []
+    sensed_catch.plan_realtime = recording
+    try:
+        for seed, sc in enumerate(scenarios):
+            calls.clear()
+            # drag off, as for the demos (with drag the side throws have no intercept)
+            run_episode(base, sc, sensing=sensing_config("camera", seed=seed, world_drag=False))
+            replans.extend(calls[1:])  # the first plan is the planning rows' business
+    finally:
+        sensed_catch.plan_realtime = original
+    if not replans:
+        return {"replans": 0, "episodes": len(scenarios)}
+    timings = [[timed(plan_realtime, sy, ball, t, q, **kw) for sy, ball, t, q, kw in replans]
+               for _ in range(max(2, repeats))]
+    times = np.min([[ms for ms, _ in one] for one in timings], axis=0)
+    found = np.array([result.plan is not None for _, result in timings[0]])
+    moving = np.array(["dq_now" in kw for *_, kw in replans])
+    out = {"replans": len(replans), "episodes": len(scenarios), "all": stats(times)}
+    for name, mask in (("found", found), ("from_moving_arm", moving),
+                       ("while_waiting", ~moving)):
+        out[name] = {"count": int(mask.sum()), **(stats(times[mask]) if mask.any() else {})}
+    return out
 
 
 def busy_processes(n: int) -> list[subprocess.Popen]:
@@ -228,6 +272,7 @@ def profile_report(robot: str, args) -> dict:
     return {
         "robot": robot,
         "planning": planning_rows(system, args.repeats, args.random),
+        "replans": replan_rows(system, 3),
         "controller_tick_us": controller_tick_us(system, "side" if robot == "ideal" else "short-drop"),
         "episode_realtime_factor": episode_rtf(system, 9),
         "numpy_reference": [] if args.quick or robot != "ideal" else numpy_rows(system),
@@ -282,6 +327,20 @@ def print_table(r: dict, args) -> None:
         f, e = row["realtime_ms"], row["exhaustive_ms"]
         print(f"{row['scenario']:<13}{f['median']:>10.2f}{f['p95']:>9.2f}{e['median']:>12.2f}"
               f"{e['p95']:>9.2f}{row['speedup']:>7.1f}x{100 * row['agree']:>7.0f}%")
+    rp = r["replans"]
+    if rp["replans"]:
+        print(f"\nreplans in flight (every plan after an episode's first; camera 100 Hz, 3 mm, "
+              f"20 ms, no drag; the report's demos and {REPLAN_LOBS} gentle lobs, "
+              f"{rp['episodes']} episodes), ms")
+        print(f"{'replans':<22}{'count':>6}{'median':>9}{'p95':>8}")
+        for key, label in (("all", "all"), ("found", "found an intercept"),
+                           ("from_moving_arm", "from a moving arm"),
+                           ("while_waiting", "while the arm waits")):
+            row = rp[key]
+            count = rp["replans"] if key == "all" else row["count"]
+            cells = (f"{row['median']:>9.2f}{row['p95']:>8.2f}" if "median" in row
+                     else f"{'-':>9}{'-':>8}")
+            print(f"{label:<22}{count:>6}{cells}")
     tick = r["controller_tick_us"]
     print(f"\ncontroller tick (stage 1-2): median {tick['median']:.1f} us, p95 {tick['p95']:.1f} us")
     rtf = ", ".join(f"{k} {v:.1f}x" for k, v in r["episode_realtime_factor"].items())
