@@ -26,6 +26,10 @@ from __future__ import annotations
 
 import importlib
 
+from paddlecatch import kernel_cache
+
+kernel_cache.refresh()  # before any kernel loads: a cache built from other sources is stale
+
 from paddlecatch.evaluation import evaluate
 from paddlecatch.exceptions import ConfigError, PaddlecatchError, ScenarioError
 from paddlecatch.sensing import SENSING_MODES

@@ -8,8 +8,9 @@ That run is silent for a long while, so the commands that plan say it first.
 "First run" is a marker file in the user's cache folder
 (``~/.cache/paddlecatch/compiled/``, ``$XDG_CACHE_HOME`` honoured) whose name
 hashes what numba's cache depends on: the package's version and location, the
-source of every module with compiled kernels (numba recompiles a changed file),
-numba's and Python's versions and ``NUMBA_CACHE_DIR``. A new install, an upgrade or
+source of every module with compiled kernels (a changed one makes the package
+delete its cached kernels: :mod:`paddlecatch.kernel_cache`), numba's and Python's
+versions and ``NUMBA_CACHE_DIR``. A new install, an upgrade or
 an edited kernel module therefore announces its compile again; deleting numba's
 cache without the marker does not (it then compiles silently).
 """
@@ -20,6 +21,8 @@ import hashlib
 import os
 import sys
 from pathlib import Path
+
+from paddlecatch.kernel_cache import kernel_sources as _kernel_sources
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 COMPILE_S = (40, 100)  # s: measured first runs on 2 cores, idle and shared (README)
@@ -50,7 +53,7 @@ def package_version() -> str:
 
 def kernel_sources() -> list[Path]:
     """The package's modules that define compiled kernels."""
-    return sorted(p for p in PACKAGE_DIR.rglob("*.py") if b"njit" in p.read_bytes())
+    return _kernel_sources(PACKAGE_DIR)
 
 
 def cache_key() -> str:
