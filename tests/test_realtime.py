@@ -236,13 +236,25 @@ def test_infeasible_words_come_after_the_decision_and_name_the_limit(panda_syste
     assert found >= 1
 
 
+def _assert_set_aside_fail(sy, ball, fast, search, mask, at_least):
+    """At least ``at_least`` candidates of ``search`` are set aside (``mask``), every one
+    of them fails the exact whole rollout, and the plan is the exhaustive search's."""
+    from paddlecatch.planning.intercept import passes
+
+    aside = np.flatnonzero(mask)
+    assert len(aside) >= at_least
+    exact = fast_rollout(sy, sy.q_start, 0.0, search.cands.face, search.spline, search.ball_ref,
+                         rows=aside, ball_path=fast.path, path_t0=0.0, path_dt=sy.physics.dt)
+    assert not passes(sy, exact).any()
+    assert agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast)
+
+
 def test_feasibility_map_sets_aside_only_intercepts_that_fail(system):
     """The report's drop: the best-conditioned intercepts fold the forearm onto the base
     in stage 2, so the planner maps where whole motions pass from the coarse level and
     sets aside the candidates between coarse ones that fail. Every candidate it set
     aside fails the exact whole rollout, and the plan is the exhaustive search's."""
     import paddlecatch.planning.realtime as rt
-    from paddlecatch.planning.intercept import passes
 
     sc = NAMED_SCENARIOS["drop-down"]
     sy, ball = with_start_pose(system, sc), sc.initial_state()
@@ -260,12 +272,7 @@ def test_feasibility_map_sets_aside_only_intercepts_that_fail(system):
         rt._Search.map_feasibility = original
     assert len(searches) == 1  # the map was made
     search = searches[0]
-    aside = np.flatnonzero(search.presumed_out)
-    assert len(aside) >= 10
-    exact = fast_rollout(sy, sy.q_start, 0.0, search.cands.face, search.spline, search.ball_ref,
-                         rows=aside, ball_path=fast.path, path_t0=0.0, path_dt=sy.physics.dt)
-    assert not passes(sy, exact).any()
-    assert agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast)
+    _assert_set_aside_fail(sy, ball, fast, search, search.presumed_out, at_least=10)
 
 
 @pytest.mark.parametrize("seed", [63, 65])
@@ -276,7 +283,6 @@ def test_calibrated_screen_sets_aside_only_intercepts_that_fail(system, seed, mo
     candidate so set aside fails the exact whole rollout, the plan is the exhaustive
     search's, and it takes fewer exact rollouts than without the correction."""
     import paddlecatch.planning.realtime as rt
-    from paddlecatch.planning.intercept import passes
 
     sc = get_scenario("random", seed, "toss")
     sy, ball = with_start_pose(system, sc), sc.initial_state()
@@ -290,12 +296,7 @@ def test_calibrated_screen_sets_aside_only_intercepts_that_fail(system, seed, mo
     monkeypatch.setattr(rt._Search, "calibrate", spy)
     fast = plan_realtime(sy, ball)
     search = searches[-1]
-    aside = np.flatnonzero(search.deferred)
-    assert len(aside) >= 5
-    exact = fast_rollout(sy, sy.q_start, 0.0, search.cands.face, search.spline, search.ball_ref,
-                         rows=aside, ball_path=fast.path, path_t0=0.0, path_dt=sy.physics.dt)
-    assert not passes(sy, exact).any()
-    assert agrees(plan_intercept(sy, ball, rollout_fn=fast_rollout), fast)
+    _assert_set_aside_fail(sy, ball, fast, search, search.deferred, at_least=5)
     monkeypatch.setattr(rt, "CALIBRATE_WINDOW", 0)
     plain = plan_realtime(sy, ball)
     assert plain.plan.t_c == fast.plan.t_c
