@@ -301,3 +301,44 @@ def test_calibrated_screen_sets_aside_only_intercepts_that_fail(system, seed, mo
     plain = plan_realtime(sy, ball)
     assert plain.plan.t_c == fast.plan.t_c
     assert fast.counts["whole_rollouts"] < plain.counts["whole_rollouts"]
+
+
+@pytest.mark.parametrize("seed", [54, 65])
+def test_whole_screen_from_stage2_alone_is_the_joined_screen(system, seed):
+    """The whole-motion screen decides from the resumed stage 2 alone: on every candidate
+    a toss's search screened in stage 1, the same pass / fail, failure counts and
+    calibration records as joining both stages and checking the joined records."""
+    import paddlecatch.planning.realtime as rt
+    from paddlecatch.planning.fast_rollout import join_stages
+    from paddlecatch.planning.intercept import passes
+    from paddlecatch.planning.rollout import RolloutResult
+
+    sc = get_scenario("random", seed, "toss")
+    sy, ball = with_start_pose(system, sc), sc.initial_state()
+    searches = []
+    original = rt._Search.lazy_stage2
+
+    def spy(self, *args, **kwargs):
+        searches.append(self)
+        return original(self, *args, **kwargs)
+
+    rt._Search.lazy_stage2 = spy
+    try:
+        plan_realtime(sy, ball)
+    finally:
+        rt._Search.lazy_stage2 = original
+    search = searches[0]
+    rows = np.flatnonzero(search._has_stage1 & np.isfinite(search.kappa))
+    assert len(rows) >= 20
+    screen = search.problem.screen_whole
+    stage2 = fast_rollout(screen, search.q0, search.t0, search.cands.face, search.spline,
+                          search.ball_ref, rows=rows, stop_at_collision=True,
+                          resume=search._state.take(rows), **search.problem.path)
+    joined = join_stages(RolloutResult(*(x[rows] for x in search._stage1)), stage2)
+    expected_failures, failures = {}, {}
+    expected = passes(screen, joined, failures=expected_failures)
+    search.problem.failures = failures
+    ok, records = search._whole_from_stage2(screen, rows, stage2)
+    assert np.array_equal(ok, expected) and 0 < ok.sum() < len(rows)
+    assert failures == expected_failures
+    assert np.array_equal(records, rt._records(joined))

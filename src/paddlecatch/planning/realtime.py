@@ -85,7 +85,7 @@ from paddlecatch.planner_priority import realtime_priority
 from paddlecatch.planner_threads import rollout_threads
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
-from paddlecatch.planning.fast_rollout import ContactState, fast_rollout, join_stages
+from paddlecatch.planning.fast_rollout import ContactState, fast_rollout
 from paddlecatch.planning.intercept import (
     PlanResult,
     _reason,
@@ -278,10 +278,27 @@ class _Search:
                                   self.ball_ref, dq0=self.dq0, ddq0=self.ddq0, rows=rows,
                                   stop_at_collision=True, resume=self._state.take(rows),
                                   **self.problem.path)
-            result = join_stages(RolloutResult(*(x[rows] for x in self._stage1)), stage2)
-            ok = self._passes(screen, result, False)
+            ok, records = self._whole_from_stage2(screen, rows, stage2)
+            self.screened_records[rows] = records
+            return ok
         self.screened_records[rows] = _records(result)
         return ok
+
+    def _whole_from_stage2(self, screen, rows, stage2: RolloutResult):
+        """(ok, records) of the whole motions of ``rows`` from their resumed stage 2
+        alone - what :func:`join_stages` and :func:`passes` give on both stages, without
+        joining them: these rows passed every stage-1 check of the same screen (their
+        condition number is finite), and each joined record is the worse of the two
+        stages' but the contact records, stage 1's unless stage 2 stopped at a limit
+        (``tests/test_realtime.py`` compares the two)."""
+        aborted = np.where(np.isfinite(stage2.contact_position_error), 0.0, np.inf)
+        stage2 = stage2._replace(contact_position_error=aborted, contact_velocity_error=aborted,
+                                 contact_normal_error=aborted)
+        records = _records(stage2)
+        for c, (name, _, _) in enumerate(_CALIBRATED):
+            if name != "turning_deceleration":  # stage 2's alone; a clearance: the lower
+                records[:, c] = np.minimum(records[:, c], getattr(self._stage1, name)[rows])
+        return self._passes(screen, stage2, False), records
 
     def calibrate(self) -> None:
         """Set aside (``deferred``: verified only when nothing else passes) the
