@@ -43,8 +43,9 @@ PARTIAL_SCREEN_LIMIT_SLACK = 1.0
 PARTIAL_SCREEN_FOLLOW = 0.2  # s
 SCREEN_SPEED_SLACK = 1.1  # the screen's joint speed bound, in the planner's
 SCREEN_COLLISION_STEPS = 4  # the screen checks the body every this many of its steps
-# (20 ms at 5 ms: 14 % less planning time than every other step, the same choices on
-# 300 throws of each profile; the exact rollout that verifies a choice checks every 4 ms)
+# (20 ms at 5 ms: 14 % less planning time than every other step, the same choices on 100
+# throws of each family in both profiles; the exact rollout that verifies a choice checks every
+# 4 ms)
 SCREEN_HOLD_TIME = 0.0  # s the screen's stage 2 goes on past the slowdown (the exact
 # rollout: planner.hold_time); the ball is at rest then, nothing turns and the arm settles
 SCREEN_CLEARANCE_SLACK = 0.002  # m the screen's clearances may fall below the planner's (to 0)
