@@ -314,6 +314,18 @@ class Catcher:
         v_ball = v_ball + window.closing_speed * n
         self._anchor(t, arm, p_ball, v_ball, window.ball_open[6:9])
 
+    def restart_stage2(self, t: float, arm: ArmKinematics, p_ball: np.ndarray,
+                       v_ball: np.ndarray, a_ball: np.ndarray) -> None:
+        """The ball left the face in stage 2 (the camera's catcher saw it bounce off):
+        stage 2's ball reference starts again from the ball's state at ``t`` (p [m],
+        v [m/s], a [m/s^2], world; the feedback fades in again over ``feedback_ramp``),
+        so that it brings the ball to rest from where it is rather than pulling it back
+        to where the old reference has it (a pull the face cannot give: the force's
+        direction, the face's normal, would turn over). Outside stage 2, nothing."""
+        if self.targets is None or self.phase not in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD):
+            return
+        self._anchor(t, arm, np.asarray(p_ball, float), np.asarray(v_ball, float), a_ball)
+
     def _on_face(self, arm: ArmKinematics, p_ball: np.ndarray) -> bool:
         height, lateral = K.face_offsets(p_ball, arm.p_world_tip[0], arm.R_world_face[0])
         return (height - self.standoff <= self.physics.contact_tolerance
