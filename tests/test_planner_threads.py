@@ -48,7 +48,16 @@ def test_a_busy_process_takes_a_core_from_the_plan():
     try:
         time.sleep(0.5)
         assert own_running_threads() >= 1
-        assert free_cores(2) == 1
+        # the kernel's count and this process's are read at two instants: a pool thread
+        # of this process still spinning after an earlier test's kernel can be in one and
+        # not the other, so a few samples, over the pool's spin time
+        seen = []
+        for _ in range(20):
+            seen.append(free_cores(2))
+            if seen[-1] == 1:
+                break
+            time.sleep(0.05)
+        assert seen[-1] == 1, seen
     finally:
         busy.kill()
         busy.wait()
