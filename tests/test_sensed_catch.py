@@ -251,27 +251,3 @@ def test_panda_follows_a_gentle_lob_through_its_bounces_with_the_camera():
     assert after.sum() > 100 and r.frame_accepted[after].all()
     err = np.linalg.norm(r.estimate[after, 0:3] - r.true_p[after], axis=1)
     assert np.max(err) < 0.01 and np.median(err) < 0.003
-
-
-def test_a_ball_that_bounces_off_the_face_is_closed_on_not_thrown(drag_system):
-    """Ideal arm, a gentle lob met 60 ms early at 1 m/s (the estimate young, the window
-    short): the ball bounces off at the touch. The estimate goes through the contact and
-    has it leave at once; the catcher reads it off the face, closes on it and catches it.
-    (Riding on the face's own motion, stage 2 pulled the face after a reference the ball
-    had left, and threw it at 18 m/s.)"""
-    from paddlecatch.ball.physics import ContactEvent
-    from paddlecatch.ball.scenarios import from_start
-    from paddlecatch.sensing.config import sensing_config
-    from paddlecatch.throw_family import draw_throw
-
-    scenario = from_start(draw_throw("gentle", 13, ()), None)
-    ep = run_episode(drag_system, scenario,
-                     sensing=sensing_config("camera", seed=13, world_drag=True))
-    k = first_contact_index(ep)
-    assert ep.paddle_event[k] == ContactEvent.BOUNCE  # the case: off the face at the touch
-    speed = np.linalg.norm(ep.ball_vel, axis=1)
-    v_in = speed[k - 1]
-    hit = np.flatnonzero(ep.paddle_event != ContactEvent.NONE)
-    assert np.max(speed[hit]) < v_in + 1.0  # no contact throws the ball faster than it came
-    s = summarize(ep)
-    assert s["outcome"] == "caught", s["reason"]

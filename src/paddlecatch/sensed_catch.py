@@ -34,22 +34,11 @@ Per 1 ms tick, before the catcher's tick, :meth:`SensedCatch.see`:
    and the ball is believed to ride on the face: the catcher's ball is the
    stage-2 reference across the face and the face itself along its normal (the
    filter's free flight is wrong on the paddle, and the camera's millimetres
-   would push the face into the ball); until the ball leaves the face: the estimate,
-   which goes through the contacts (4), has it moving off the face faster than the
-   stickiness or more than the separation below off it (a bounce at the touch shows
-   there at once: :func:`~paddlecatch.sensing.leaving.left_face`), or a frame taken
-   since the touch shows it more than ``replan.separation_m`` (at least
-   ``SEPARATION_SIGMAS`` times the camera's noise) off the face as it was at the
-   frame's instant: then the filter starts again from the next frames, and the
-   catcher rides on the paddle's belief until it has. Off the face the catcher reads
-   the estimate, moved along the normal so that the face keeps its distance and then
-   closes on the ball at ``replan.closing_speed_mps``
-   (:class:`~paddlecatch.sensing.leaving.Reclosing`), and stage 2 starts again from it
-   (:meth:`~paddlecatch.control.catcher.Catcher.restart_stage2`) - and once more from
-   the estimate held on the face when the paddle feels the ball again. (Riding on its
-   own motion after a bounce, stage 2 pulled the face after a reference the ball had
-   left - a pull the face cannot give: its normal turned over - and threw the ball at
-   10-25 m/s.) Meanwhile the camera's frames steer the ball it sees drift
+   would push the face into the ball); until a measurement shows it
+   more than ``replan.separation_m`` (at least ``SEPARATION_SIGMAS`` times the
+   camera's noise) off the face as it was at the frame's instant (a bounce): then the filter
+   starts again from the next frames, and the catcher rides on the paddle's
+   belief until it has. Meanwhile the camera's frames steer the ball it sees drift
    across the face back to the reference, then let go so that the face comes
    level (:meth:`SensedCatch._steer`, :mod:`paddlecatch.sensing.on_face`);
 4. every contact the paddle feels goes to the filter, which applies it to every
@@ -91,7 +80,6 @@ from paddlecatch.sensing import make_sensor
 from paddlecatch.sensing.config import SensingConfig
 from paddlecatch.sensing.face_contact import FaceContact
 from paddlecatch.sensing.flight_model import flight_step
-from paddlecatch.sensing.leaving import Reclosing, left_face
 from paddlecatch.sensing.on_face import (
     FACE_KD,
     FACE_KP,
@@ -161,9 +149,6 @@ class SensedCatch:
         self.at_intercept: tuple | None = None
         self._riding = False  # the ball is believed to ride on the face
         self._has_ridden = False
-        self._ride_t = 0.0  # when it last came on the face
-        self._left = False  # it left the face; stage 2 has not started again from it yet
-        self._reclosing: Reclosing | None = None  # off the face: the face closes on it again
         self._slide = OnFaceTracker()  # where the ball rides across the face
         # the first plan's criterion: the estimator's, or a younger estimate for a
         # profile that catches over bounces (ReplanConfig.bounces_ready_sigma_*)
@@ -452,92 +437,33 @@ class SensedCatch:
     def _on_face(self, t, p, v, arm: ArmKinematics, catcher: Catcher, touched: bool):
         """The ball riding on the face (module docstring, 3), or the estimate."""
         p_tip, n = arm.p_world_tip[0], arm.R_world_face[0, :, 2]
+        standoff = self.system.standoff
         seen = not np.isnan(p[0])
         k = int(round(t / self.system.physics.dt))
         self._faces[k] = (p_tip.copy(), n.copy())
         self._faces.pop(k - FACE_HISTORY, None)
-        if touched and not self._riding:  # on the face (again)
-            self._riding = self._has_ridden = True
-            self._ride_t = t
-            self._slide = OnFaceTracker()
-            self._released, self._slow_since = False, None
-            self._left = False
-            if self._reclosing is not None and seen:  # back on the face: stage 2 from here
-                self._reclosing = None
-                p_on, v_on = self._held(k, p, v, arm, catcher)
-                catcher.restart_stage2(t, arm, p_on, v_on, self.planner_system.physics.g_world)
-        elif self._riding and not touched:
-            if self._frame_off_face(arm):  # a frame shows it off: a new flight, a new estimate
-                self._leave(catcher)
-                self.sensor.filter.restart()
-                seen = False
-            elif seen and self._estimate_off_face(k, p, v, arm, catcher):
-                self._leave(catcher)
         if self._riding and self.sensor.frames:
             m = self.sensor.frames[-1].measurement
-            self._track_on_face(m, self._face_at(m.t_capture, arm)[1], catcher)
-        if self._riding:
-            return self._riding_ball(t, k, arm, catcher)
-        if seen:
-            if self._left:  # stage 2 starts again from the ball that left the face
-                self._left = False
-                p_face = self._face_motion(k, arm, catcher)[0]
-                self._reclosing = Reclosing(t, float((p - p_face) @ n), self.cfg.closing_speed_mps,
-                                            self._separation)
-                p, v = self._reclosing.belief(t, p, v, n)
-                catcher.restart_stage2(t, arm, p, v, self.planner_system.physics.g_world)
-                return p, v
-            if self._reclosing is not None:
-                return self._reclosing.belief(t, p, v, n)
+            # the face where it was when the frame was taken (the frame is latency old)
+            p_then, n_then = self._faces.get(int(round(m.t_capture / self.system.physics.dt)),
+                                             (p_tip, n))
+            if float((m.p_world - p_then) @ n_then) - standoff > self._separation:
+                self._riding = False  # off the face: a new flight, a new estimate
+                self.sensor.filter.restart()
+                seen = False
+            else:
+                self._track_on_face(m, n_then, catcher)
+        if not self._riding and (touched or not seen):
+            self._riding = touched or self._has_ridden
+            self._has_ridden |= touched
+            if touched:
+                self._slide = OnFaceTracker()
+                self._released, self._slow_since = False, None
+        if not self._riding and seen:
             return p, v
-        if not self._has_ridden:  # never on the face, not seen
+        if not self._riding and not self._has_ridden:  # never on the face, not seen
             return p, v
-        return self._riding_ball(t, k, arm, catcher)  # until the filter has started again
-
-    def _face_at(self, t: float, arm: ArmKinematics) -> tuple[np.ndarray, np.ndarray]:
-        """The face's centre [m] and normal (world) at the tick of ``t`` [s] (within
-        ``FACE_HISTORY``; else now)."""
-        return self._faces.get(int(round(t / self.system.physics.dt)),
-                               (arm.p_world_tip[0], arm.R_world_face[0, :, 2]))
-
-    def _frame_off_face(self, arm: ArmKinematics) -> bool:
-        """Whether the last frame, taken since the ball came on the face, shows it more
-        than ``_separation`` off the face as it was at the frame's instant (a frame taken
-        before the touch shows the ball still on its way to the face)."""
-        if not self.sensor.frames:
-            return False
-        m = self.sensor.frames[-1].measurement
-        if m.t_capture < self._ride_t - 0.5 * self.system.physics.dt:
-            return False
-        p_then, n_then = self._face_at(m.t_capture, arm)
-        return float((m.p_world - p_then) @ n_then) - self.system.standoff > self._separation
-
-    def _estimate_off_face(self, k: int, p: np.ndarray, v: np.ndarray, arm: ArmKinematics,
-                           catcher: Catcher) -> bool:
-        """Whether the estimate, through the contacts the paddle felt, has the ball off the
-        face (bounced off it, or left behind: :func:`~paddlecatch.sensing.leaving.left_face`)."""
-        p_face, v_face = self._face_motion(k, arm, catcher)
-        P = self.sensor.frames[-1].P_now
-        return left_face(p, v, P[3:6, 3:6], p_face, v_face, arm.R_world_face[0, :, 2],
-                         self.planner_system.physics.g_world, self.system.physics.stickiness,
-                         self._separation)
-
-    def _held(self, k: int, p: np.ndarray, v: np.ndarray, arm: ArmKinematics,
-              catcher: Catcher) -> tuple[np.ndarray, np.ndarray]:
-        """The estimated ball (p [m], v [m/s]) put where the face holds it along its
-        normal, moving as the face does there (across the face: the estimate)."""
-        n = arm.R_world_face[0, :, 2]
-        p_face, v_face = self._face_motion(k, arm, catcher)
-        return p + n * float((p_face - p) @ n), v + n * float((v_face - v) @ n)
-
-    def _leave(self, catcher: Catcher) -> None:
-        """The ball has left the face: the catcher reads the estimate again, and stage 2
-        starts again from it (:meth:`~paddlecatch.control.catcher.Catcher.restart_stage2`)
-        once there is one; the steering across the face is dropped."""
-        self._riding = False
-        self._left = True
-        catcher.ball_accel_offset = None
-        catcher.rest_unseen = False
+        return self._riding_ball(t, k, arm, catcher)
 
     def _track_on_face(self, m, n_then: np.ndarray, catcher: Catcher) -> None:
         """Hand a frame taken while the ball rides on the face to the across-face
@@ -589,26 +515,19 @@ class SensedCatch:
                     a_ref)
         n = arm.R_world_face[0, :, 2]
         self._steer(t, n, catcher)
-        p_face, v_face = self._face_motion(k, arm, catcher)
-        p = p_ref + n * float((p_face - p_ref) @ n)
-        v = v_ref + n * float((v_face - v_ref) @ n)
-        return p, v
-
-    def _face_motion(self, k: int, arm: ArmKinematics, catcher: Catcher
-                     ) -> tuple[np.ndarray, np.ndarray]:
-        """Where the centre of a ball resting on the face is at tick ``k`` [m] and how fast
-        it moved over the last tick [m/s] (world). (J(q) times the last command would add
-        the arm's centripetal terms, and the riding belief would integrate them: stage 2
-        commands the ball's velocity plus its push.)"""
-        n = arm.R_world_face[0, :, 2]
         p_face = arm.p_world_tip[0] + self.system.standoff * n
+        # the face's point under the ball, as it moved over the last tick (J(q) times the
+        # last command would add the arm's centripetal terms, and the belief would
+        # integrate them: stage 2 commands the ball's velocity plus its push)
         if k - 1 in self._faces:
             p_prev, n_prev = self._faces[k - 1]
             v_face = (p_face - p_prev - self.system.standoff * n_prev) / self.system.physics.dt
         else:  # the first tick on the face: the last command's
             twist = arm.J_world_tip[0] @ catcher.arm_state[0]
             v_face = twist[:3] + self.system.standoff * np.cross(twist[3:], n)
-        return p_face, v_face
+        p = p_ref + n * float((p_face - p_ref) @ n)
+        v = v_ref + n * float((v_face - v_ref) @ n)
+        return p, v
 
 
 def sensing_record(belief: SensedCatch, truth: list, rows: dict):

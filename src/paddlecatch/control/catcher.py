@@ -300,36 +300,19 @@ class Catcher:
         closing window, stage 2 starts now, its ball reference from the window's
         believed ball (its path, not ``p_ball`` and ``v_ball``: the face turned with
         that path, so stage 2's first push is along the face), along the normal where
-        the face is and moving as the face does (the ball stuck to it); without one,
-        or outside stage 1, nothing changes."""
+        the face is and as fast as it closed (the ball stuck to it); without one, or
+        outside stage 1, nothing changes."""
         window = None if self.targets is None else self.targets.window
         if self.phase != Phase.INTERCEPT or window is None:
             return
         self.phase = Phase.DECELERATE
         p_ball, v_ball = window.ball_at(t, self.intercept_offset)
         # along the normal the ball is where the face holds it, moving as the face does
-        # (its last command's motion: the face met the ball early or late, off the
-        # window's path, and a reference that moved on at the path's speed would have
-        # stage 2 pull the face after it)
         n = arm.R_world_face[0, :, 2]
         p_face = arm.p_world_tip[0] + self.standoff * n
-        twist = arm.J_world_tip[0] @ self._dq_last
-        v_face = twist[:3] + self.standoff * np.cross(twist[3:], n)
         p_ball = p_ball + n * float((p_face - p_ball) @ n)
-        v_ball = v_ball + n * float((v_face - v_ball) @ n)
+        v_ball = v_ball + window.closing_speed * n
         self._anchor(t, arm, p_ball, v_ball, window.ball_open[6:9])
-
-    def restart_stage2(self, t: float, arm: ArmKinematics, p_ball: np.ndarray,
-                       v_ball: np.ndarray, a_ball: np.ndarray) -> None:
-        """The ball left the face in stage 2 (the camera's catcher saw it bounce off):
-        stage 2's ball reference starts again from the ball's state at ``t`` (p [m],
-        v [m/s], a [m/s^2], world; the feedback fades in again over ``feedback_ramp``),
-        so that it brings the ball to rest from where it is rather than pulling it back
-        to where the old reference has it (a pull the face cannot give: the force's
-        direction, the face's normal, would turn over). Outside stage 2, nothing."""
-        if self.targets is None or self.phase not in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD):
-            return
-        self._anchor(t, arm, np.asarray(p_ball, float), np.asarray(v_ball, float), a_ball)
 
     def _on_face(self, arm: ArmKinematics, p_ball: np.ndarray) -> bool:
         height, lateral = K.face_offsets(p_ball, arm.p_world_tip[0], arm.R_world_face[0])

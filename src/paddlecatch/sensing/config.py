@@ -23,9 +23,7 @@ class ReplanConfig:
         min_lead_s: no new plan later than this before stage 1 ends [s] (the planned
             intercept, or the closing window's start; the last plan stands).
         separation_m: once the paddle has felt the ball, it is believed to ride on the
-            face until a measurement shows it this far off it, or the estimate has it
-            this far off or rising this high off it [m]
-            (:mod:`paddlecatch.sensing.leaving`).
+            face until a measurement shows it this far off it [m].
         blend_s: after a retarget of the moving ideal arm, its command blends from the
             old plan's to the new one's over this [s].
         while_moving: new plans once the arm moves too (else only while it waits).
@@ -37,9 +35,7 @@ class ReplanConfig:
         closing_speed_mps: the paddle's speed toward the ball along the normal in the
             window [m/s]: the relative speed of the contact, well below the 0.1 m/s
             stickiness; the window absorbs a normal error from
-            ``-closing_speed_mps * window_s / 2`` to ``+0.75 closing_speed_mps * window_s``;
-            also how fast the face closes on a ball that left it in stage 2
-            (:class:`~paddlecatch.sensing.leaving.Reclosing`).
+            ``-closing_speed_mps * window_s / 2`` to ``+0.75 closing_speed_mps * window_s``.
         window_tau_s: in the window the paddle keeps following the estimate, smoothed
             with this time constant [s].
         bounces_ready_sigma_p_m: for a profile that catches over bounces
