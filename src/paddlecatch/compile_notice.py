@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from paddlecatch.kernel_cache import kernel_sources as _kernel_sources
+from paddlecatch.kernel_cache import sources_key
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 COMPILE_S = (40, 100)  # s: measured first runs on 2 cores, idle and shared (README)
@@ -57,15 +58,13 @@ def kernel_sources() -> list[Path]:
 
 
 def cache_key() -> str:
-    """A hash of everything numba's cache of these kernels depends on."""
-    import numba
-
+    """A hash of everything numba's cache of these kernels depends on: the kernel
+    sources with numba's and Python's versions (:func:`paddlecatch.kernel_cache.sources_key`),
+    the package's version and location, and ``NUMBA_CACHE_DIR``."""
     h = hashlib.sha256()
-    for part in (package_version(), str(PACKAGE_DIR), numba.__version__, sys.version,
-                 os.environ.get("NUMBA_CACHE_DIR", "")):
+    for part in (package_version(), str(PACKAGE_DIR), os.environ.get("NUMBA_CACHE_DIR", ""),
+                 sources_key(PACKAGE_DIR)):
         h.update(part.encode() + b"\0")
-    for path in kernel_sources():
-        h.update(str(path.relative_to(PACKAGE_DIR)).encode() + b"\0" + path.read_bytes())
     return h.hexdigest()[:24]
 
 
