@@ -1,5 +1,6 @@
 """The planner's rollout threads: the cores no other process is running on."""
 
+import os
 import subprocess
 import sys
 import time
@@ -79,3 +80,28 @@ def test_rollout_threads_setting_is_checked(bad):
 
     with pytest.raises(ConfigError, match="planner.rollout_threads"):
         PlannerConfig(rollout_threads=bad)
+
+
+def test_kept_proc_files_are_this_processs_after_a_fork():
+    """The thread-state files stay open between plans; a forked child (an evaluation's
+    worker) must read its own threads', not its parent's (a file names its task)."""
+    if not sys.platform.startswith("linux") or not hasattr(os, "fork"):
+        pytest.skip("/proc and fork are Linux's")
+    from paddlecatch.planner_threads import _PROC
+
+    own_running_threads()  # the parent's files opened
+    parent_tids = set(os.listdir("/proc/self/task"))
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: report the tasks its kept files describe
+        try:
+            own_running_threads()
+            tids = {_PROC.read(p, 512).split()[0].decode() for p in _PROC.fds if "/task/" in p}
+            ok = tids and tids <= set(os.listdir("/proc/self/task")) and not tids & parent_tids
+            os.write(write, b"ok" if ok else repr(sorted(tids)).encode())
+        finally:
+            os._exit(0)
+    os.close(write)
+    os.waitpid(pid, 0)
+    with os.fdopen(read, "rb") as f:
+        assert f.read() == b"ok"

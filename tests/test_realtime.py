@@ -311,7 +311,6 @@ def test_whole_screen_from_stage2_alone_is_the_joined_screen(system, seed):
     import paddlecatch.planning.realtime as rt
     from paddlecatch.planning.fast_rollout import join_stages
     from paddlecatch.planning.intercept import passes
-    from paddlecatch.planning.rollout import RolloutResult
 
     sc = get_scenario("random", seed, "toss")
     sy, ball = with_start_pose(system, sc), sc.initial_state()
@@ -334,7 +333,13 @@ def test_whole_screen_from_stage2_alone_is_the_joined_screen(system, seed):
     stage2 = fast_rollout(screen, search.q0, search.t0, search.cands.face, search.spline,
                           search.ball_ref, rows=rows, stop_at_collision=True,
                           resume=search._state.take(rows), **search.problem.path)
-    joined = join_stages(RolloutResult(*(x[rows] for x in search._stage1)), stage2)
+    # the stage-1 screen of these rows again: the state the search kept is its end state
+    stage1, state = fast_rollout(search.screen, search.q0, search.t0, search.cands.face,
+                                 search.spline, search.ball_ref, stage1_only=True, rows=rows,
+                                 stop_at_collision=True, with_state=True, **search.problem.path)
+    for kept, fresh in zip(search._state.take(rows), state):
+        assert np.array_equal(kept, fresh)
+    joined = join_stages(stage1, stage2)
     expected_failures, failures = {}, {}
     expected = passes(screen, joined, failures=expected_failures)
     search.problem.failures = failures

@@ -28,12 +28,58 @@ import numba
 LOADAVG = "/proc/loadavg"
 
 
+class _ProcFiles:
+    """``/proc`` files kept open and re-read with ``pread`` (the kernel regenerates
+    them at offset 0): a plan reads the load and each of this process's threads'
+    states, and opening them anew cost ~115 us a plan, ~15 % of a short one.
+    Reopened in a forked child (a thread's file names the task it was opened for)
+    and for threads that are new; closed for those that are gone."""
+
+    def __init__(self):
+        self.pid = -1
+        self.fds: dict[str, int] = {}
+
+    def _reset_if_forked(self) -> None:
+        if self.pid != os.getpid():
+            self.fds = {}  # the parent's descriptors: not this process's files
+            self.pid = os.getpid()
+
+    def read(self, path: str, size: int = 4096) -> bytes:
+        """The file's contents now (``OSError`` as :func:`open` would raise)."""
+        if not path.startswith("/proc/"):  # a file that may be replaced: read it anew
+            with open(path, "rb") as f:
+                return f.read(size)
+        self._reset_if_forked()
+        fd = self.fds.get(path)
+        if fd is None:
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+            self.fds[path] = fd
+        try:
+            return os.pread(fd, size, 0)
+        except OSError:  # the task has ended: its file is gone
+            self.close(path)
+            raise
+
+    def close(self, path: str) -> None:
+        fd = self.fds.pop(path, None)
+        if fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+    def keep_only(self, prefix: str, paths: set[str]) -> None:
+        """Close the files under ``prefix`` that are not in ``paths``."""
+        for path in [p for p in self.fds if p.startswith(prefix) and p not in paths]:
+            self.close(path)
+
+
+_PROC = _ProcFiles()
+
+
 def running_tasks(path: str = LOADAVG) -> int | None:
     """Tasks running or ready to run on this machine now, the caller included (None
     where the kernel does not say)."""
     try:
-        with open(path, "rb") as f:
-            field = f.read().split()[3]  # b"running/total"
+        field = _PROC.read(path, 256).split()[3]  # b"running/total"
         return int(field.split(b"/")[0])
     except (OSError, IndexError, ValueError):
         return None
@@ -47,10 +93,11 @@ def own_running_threads(task_dir: str = "/proc/self/task") -> int:
         tids = os.listdir(task_dir)
     except OSError:
         return 1
-    for tid in tids:
+    paths = {f"{task_dir}/{tid}/stat" for tid in tids}
+    _PROC.keep_only(task_dir + "/", paths)
+    for path in paths:
         try:
-            with open(f"{task_dir}/{tid}/stat", "rb") as f:
-                state = f.read().rsplit(b")", 1)[1].split()[0]
+            state = _PROC.read(path, 512).rsplit(b")", 1)[1].split()[0]
         except (OSError, IndexError):
             continue
         count += state == b"R"

@@ -35,6 +35,7 @@ from paddlecatch.robot import collision_kernels as CK
 _NO_PATH = np.zeros((0, 3))
 _NO_JOINT_MOTION = np.zeros((1, 0, 7))
 _NO_STATE = np.zeros((0, 7))
+_REST = np.zeros(7)  # the joint velocity and acceleration of an arm at rest (never written)
 
 
 class ContactState(NamedTuple):
@@ -367,10 +368,10 @@ def fast_rollout(
     else:
         ball_path = np.ascontiguousarray(np.asarray(ball_path)[:, :3], dtype=float)
     q0 = np.ascontiguousarray(q0, dtype=float)
-    dq0 = np.zeros(7) if dq0 is None else np.ascontiguousarray(dq0, dtype=float)
-    ddq0 = np.zeros(7) if ddq0 is None else np.ascontiguousarray(ddq0, dtype=float)
-    at_rest = not (dq0.any() or ddq0.any())
-    skip_wait = bool(at_rest and np.array_equal(q0, q_rest) and joint_dq is None)
+    at_rest = (dq0 is None or not np.any(dq0)) and (ddq0 is None or not np.any(ddq0))
+    dq0 = _REST if dq0 is None else np.ascontiguousarray(dq0, dtype=float)
+    ddq0 = _REST if ddq0 is None else np.ascontiguousarray(ddq0, dtype=float)
+    skip_wait = bool(at_rest and joint_dq is None and (q0 == q_rest).all())
     joint_dq = _NO_JOINT_MOTION if joint_dq is None else np.ascontiguousarray(joint_dq, float)
     out = _rollouts(
         kin, q0, q_rest, length_scale, gains, dt, float(t0), g_world, standoff, ball_gains, hold,

@@ -130,6 +130,10 @@ _CALIBRATED = (("turning_deceleration", "max_compliance_slip", 1),
                ("min_arm_clearance", "arm_clearance", -1),
                ("min_ball_clearance", "ball_clearance", -1),
                ("min_robot_height", "min_robot_height", -1))
+# the stage-1 screen's records a whole-motion screen joins with its stage 2's (the
+# clearances of _CALIBRATED) and their columns there
+_STAGE1_KEPT = tuple(name for name, _, sense in _CALIBRATED if sense < 0)
+_KEPT_COLUMNS = np.array([c for c, (_, _, sense) in enumerate(_CALIBRATED) if sense < 0])
 
 
 class _Problem:
@@ -196,7 +200,8 @@ class _Search:
             self.kappa[~keep] = np.inf
         self.problem = problem
         self._references = None
-        # the stage-1 screen's records and end states (full matches), by candidate
+        # the stage-1 screen's clearances (_STAGE1_KEPT) and end states (full matches), by
+        # candidate
         self._stage1 = self._state = self._has_stage1 = None
         # the contact-lag prescreen (full matches only): the candidates it has seen
         self._lag_seen = np.full(len(self.cands), follow_through)
@@ -256,12 +261,15 @@ class _Search:
         return passes(system, result, stage1_only, self.follow_through, failures)
 
     def _keep_stage1(self, rows, result: RolloutResult, state: ContactState) -> None:
+        """Keep what a whole-motion screen resumes from: the end states of ``rows`` and
+        their stage-1 clearances (the records :meth:`_whole_from_stage2` joins)."""
         if self._stage1 is None:
             n = len(self.cands)
-            self._stage1 = RolloutResult(*(np.zeros((n,) + x.shape[1:]) for x in result))
+            self._stage1 = np.zeros((n, len(_STAGE1_KEPT)))
             self._state = ContactState(*(np.zeros((n, 7)) for _ in range(3)))
             self._has_stage1 = np.zeros(n, dtype=bool)
-        for whole, part in zip(self._stage1 + self._state, result + state):
+        self._stage1[rows] = np.stack([getattr(result, name) for name in _STAGE1_KEPT], axis=1)
+        for whole, part in zip(self._state, state):
             whole[rows] = part
         self._has_stage1[rows] = True
 
@@ -295,9 +303,8 @@ class _Search:
         stage2 = stage2._replace(contact_position_error=aborted, contact_velocity_error=aborted,
                                  contact_normal_error=aborted)
         records = _records(stage2)
-        for c, (name, _, _) in enumerate(_CALIBRATED):
-            if name != "turning_deceleration":  # stage 2's alone; a clearance: the lower
-                records[:, c] = np.minimum(records[:, c], getattr(self._stage1, name)[rows])
+        # the turning is stage 2's alone; a clearance the lower of the two stages'
+        records[:, _KEPT_COLUMNS] = np.minimum(records[:, _KEPT_COLUMNS], self._stage1[rows])
         return self._passes(screen, stage2, False), records
 
     def calibrate(self) -> None:

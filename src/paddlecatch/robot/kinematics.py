@@ -1,4 +1,5 @@
-"""Batched forward kinematics and Jacobians in numpy, for many configurations at once.
+"""Batched forward kinematics and Jacobians in numpy, for many configurations at once
+(and the task Jacobians' condition numbers, compiled).
 
 The chain's constants (joint placements, tip placement) are read from the
 Pinocchio model, never retyped; each Panda joint turns about its own z axis.
@@ -10,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from paddlecatch.robot.model import RobotModel
 
@@ -92,20 +94,40 @@ def condition_numbers(J_task: np.ndarray, length_scale: float) -> np.ndarray:
     """(B,) condition numbers of task Jacobians with position rows divided by
     ``length_scale`` [m].
 
-    From the eigenvalues of the (B, 5, 5) Gram matrices J J^T (the squared
-    singular values; half the time of a batched SVD); a row whose squared
-    condition number passes 1e10, where those lose digits, takes the SVD."""
-    scaled = J_task.copy()
-    scaled[:, :3] /= length_scale
-    eig = np.linalg.eigvalsh(scaled @ scaled.transpose(0, 2, 1))
-    kappa = np.empty(len(scaled))
-    good = eig[:, 0] > 1e-10 * eig[:, -1]
-    kappa[good] = np.sqrt(eig[good, -1] / eig[good, 0])
-    if not good.all():
-        s = np.linalg.svd(scaled[~good], compute_uv=False)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            kappa[~good] = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
-    return kappa
+    From the eigenvalues of the (5, 5) Gram matrices J J^T (the squared singular
+    values; half the time of an SVD), compiled (the planner asks this after every
+    batch of screens: numpy's batched call cost 25 us before its first matrix); a
+    row whose squared condition number passes 1e10, where those lose digits, takes
+    the SVD. Against numpy's SVD in ``tests/test_kinematics.py``."""
+    J = np.ascontiguousarray(J_task, dtype=float)
+    return _condition_numbers(J.reshape(-1, 5, 7), float(length_scale))
+
+
+@njit(cache=True, nogil=True)
+def _condition_numbers(J, length_scale):
+    B = J.shape[0]
+    out = np.empty(B)
+    A = np.empty((5, 7))
+    G = np.empty((5, 5))
+    for b in range(B):
+        for r in range(5):
+            f = 1.0 / length_scale if r < 3 else 1.0
+            for c in range(7):
+                A[r, c] = J[b, r, c] * f
+        for r in range(5):
+            for c in range(r, 5):
+                acc = 0.0
+                for k in range(7):
+                    acc += A[r, k] * A[c, k]
+                G[r, c] = acc
+                G[c, r] = acc
+        eig = np.linalg.eigvalsh(G)
+        if eig[0] > 1e-10 * eig[4]:
+            out[b] = np.sqrt(eig[4] / eig[0])
+        else:
+            s = np.linalg.svd(A)[1]
+            out[b] = s[0] / s[4] if s[4] > 0 else np.inf
+    return out
 
 
 __all__ = ["BatchKinematics", "task_jacobian", "condition_numbers"]
