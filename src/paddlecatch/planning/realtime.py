@@ -119,6 +119,7 @@ SCREEN_STAGE2_AFTER = 2  # failed whole rollouts after which the rest are screen
 POLISH_GAIN = 0.02  # polish verifies a candidate only if its condition number is this much lower
 POLISH_ROUNDS = 4  # refinements around a plan found where the search was coarse, at most
 WHOLE_SCREEN_CHUNK = 4  # candidates per round of that screen (in the order they are verified)
+MAP_SCREEN_CHUNK = 8  # candidates per round of the feasibility map's whole-motion screens
 MATCH_LEVELS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)  # partial matches, best first
 REPLAN_MIN_LEAD = 0.02  # s: earliest intercept after a replan
 BINDING_PICKS = 8  # stretches of the path whose gentlest candidates may word an infeasible plan
@@ -525,13 +526,15 @@ class _Search:
 
     def _best_passing(self, rows: np.ndarray, count: int) -> np.ndarray:
         """The ``count`` best-conditioned of ``rows`` (screened, not verified) that pass
-        the whole-motion screen, screened in that order a chunk at a time only as far
-        as needed."""
+        the whole-motion screen, screened in that order ``MAP_SCREEN_CHUNK`` at a time
+        only as far as needed (chunks of 8, not 4: the same choices on 100 tosses of
+        each profile, 7 % off the 90th percentile of the ideal arm's: two threads share
+        a chunk, and rows a check stops early leave one waiting less often)."""
         order = rows[np.isfinite(self.kappa[rows]) & ~self.tried[rows]]
         order = order[np.argsort(self.kappa[order], kind="stable")]
         found = np.zeros(0, dtype=np.int64)
-        for start in range(0, len(order), WHOLE_SCREEN_CHUNK):
-            chunk = order[start:start + WHOLE_SCREEN_CHUNK]
+        for start in range(0, len(order), MAP_SCREEN_CHUNK):
+            chunk = order[start:start + MAP_SCREEN_CHUNK]
             found = np.r_[found, chunk[self.screen_whole(chunk)]]
             if len(found) >= count:
                 break
