@@ -1,10 +1,14 @@
 """The real-time planner chooses the exhaustive search's intercept (not timed)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.scenarios import NAMED_SCENARIOS, get_scenario
 from paddlecatch.episode import with_start_pose
+from paddlecatch.planning.candidates import make_candidates, references
 from paddlecatch.planning.fast_rollout import fast_rollout
 from paddlecatch.planning.intercept import plan_intercept
 from paddlecatch.planning.realtime import MATCH_LEVELS, exhaustive_partial_match, plan_realtime
@@ -283,9 +287,14 @@ def test_calibrated_screen_sets_aside_only_intercepts_that_fail(system, seed, mo
     candidate so set aside fails the exact whole rollout, the plan is the exhaustive
     search's, and it takes fewer exact rollouts than without the correction."""
     import paddlecatch.planning.realtime as rt
+    import paddlecatch.planning.screen as screen_module
 
+    # the screen's turning as it reads it (its own correction factor, tested below, turns
+    # most of these away before an exact rollout): the calibration alone
+    monkeypatch.setattr(screen_module, "SCREEN_TURNING_FACTOR", 1.0)
     sc = get_scenario("random", seed, "toss")
-    sy, ball = with_start_pose(system, sc), sc.initial_state()
+    # a new system object: its screens are derived anew (they are cached per system)
+    sy, ball = dataclasses.replace(with_start_pose(system, sc)), sc.initial_state()
     searches = []
     original = rt._Search.calibrate
 
@@ -301,6 +310,39 @@ def test_calibrated_screen_sets_aside_only_intercepts_that_fail(system, seed, mo
     plain = plan_realtime(sy, ball)
     assert plain.plan.t_c == fast.plan.t_c
     assert fast.counts["whole_rollouts"] < plain.counts["whole_rollouts"]
+
+
+def test_screen_turning_factor_rejects_only_intercepts_that_fail(system):
+    """The screen reads stage 2's turning low, so it checks that turning times
+    SCREEN_TURNING_FACTOR: over 20 tosses, every candidate that only the factor rejects
+    (its screened turning within the factor under the bound) fails the exact rollout's
+    contact-lag check, and there are such candidates."""
+    from paddlecatch.planning.screen import SCREEN_TURNING_FACTOR
+
+    cfg = system.planner
+    band = 0
+    for seed in range(20):
+        sc = get_scenario("random", seed, "toss")
+        sy, ball = with_start_pose(system, sc), sc.initial_state()
+        path = predict_flight_fast(ball, cfg.horizon, sy.physics)
+        tip0 = sy.robot.tip_pose(sy.q_start)
+        cands = make_candidates(sy, path, 0.0, 0.0, n0=tip0.n_world).candidates
+        if not len(cands):
+            continue
+        spline, ball_ref = references(sy, cands, 0.0, tip0.p_world_tip, tip0.n_world)
+        kwargs = {"ball_path": path, "path_t0": 0.0, "path_dt": sy.physics.dt}
+        screened = fast_rollout(screen_system(sy), sy.q_start, 0.0, cands.face, spline,
+                                ball_ref, **kwargs)
+        slip = cfg.contact_lag * screened.turning_deceleration
+        rows = np.flatnonzero((slip > cfg.max_compliance_slip / SCREEN_TURNING_FACTOR)
+                              & (slip <= cfg.max_compliance_slip))
+        if len(rows):
+            exact = fast_rollout(sy, sy.q_start, 0.0, cands.face, spline, ball_ref, rows=rows,
+                                 **kwargs)
+            assert np.all(cfg.contact_lag * exact.turning_deceleration
+                          > cfg.max_compliance_slip), seed
+        band += len(rows)
+    assert band >= 5
 
 
 @pytest.mark.parametrize("seed", [54, 65])

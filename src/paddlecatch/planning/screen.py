@@ -49,6 +49,11 @@ SCREEN_COLLISION_STEPS = 4  # the screen checks the body every this many of its 
 SCREEN_HOLD_TIME = 0.0  # s the screen's stage 2 goes on past the slowdown (the exact
 # rollout: planner.hold_time); the ball is at rest then, nothing turns and the arm settles
 SCREEN_CLEARANCE_SLACK = 0.002  # m the screen's clearances may fall below the planner's (to 0)
+# the face's turning in stage 2 (the contact-lag check) as the screen reads it, times this:
+# the screen reads it low (the exact rollout's / the screen's: median 1.02, 1.09 at most, on
+# the rows verified over 300 throws of the ideal arm), and a row it put within 2.5 % of the
+# bound failed the exact check every time there (50 of 50)
+SCREEN_TURNING_FACTOR = 1.025
 SCREEN_TRACK_SLACK = 5.0  # the screen's tracking and contact tolerances, in the planner's
 
 
@@ -89,6 +94,7 @@ def screen_system(system: CatchSystem, dt: float = SCREEN_DT,
         arm_clearance=max(0.0, p.arm_clearance - SCREEN_CLEARANCE_SLACK),
         min_robot_height=max(0.0, p.min_robot_height - SCREEN_CLEARANCE_SLACK),
         normal_speed_margin=1e9,
+        max_compliance_slip=p.max_compliance_slip / SCREEN_TURNING_FACTOR,
         # and checks the body every SCREEN_COLLISION_STEPS coarse steps (the exact
         # rollout, every 4 ms)
         collision_dt=max(p.collision_dt, SCREEN_COLLISION_STEPS * dt),
