@@ -105,3 +105,61 @@ def test_kept_proc_files_are_this_processs_after_a_fork():
     os.waitpid(pid, 0)
     with os.fdopen(read, "rb") as f:
         assert f.read() == b"ok"
+
+
+def test_pool_thread_ids_are_numbas_threads():
+    from paddlecatch.planner_threads import pool_thread_ids
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("thread ids are read on Linux")
+    tids = pool_thread_ids()
+    assert tids is not None
+    assert len(set(tids)) == numba.config.NUMBA_NUM_THREADS
+    assert {str(t) for t in tids} <= set(os.listdir("/proc/self/task"))
+
+
+def test_a_realtime_plan_raises_the_pool_and_takes_every_core():
+    """At a real-time priority the plan's rollouts take every thread of numba's setting
+    even beside a busy process, each at SCHED_FIFO for the plan, each restored after."""
+    from paddlecatch.planner_priority import can_raise, realtime_priority
+    from paddlecatch.planner_threads import pool_thread_ids
+
+    if not sys.platform.startswith("linux") or not can_raise(10) or numba.get_num_threads() < 2:
+        pytest.skip("needs SCHED_FIFO and two threads")
+    tids = pool_thread_ids()
+    before = {t: os.sched_getscheduler(t) for t in tids}
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.5)
+        with realtime_priority(10) as raised:
+            assert raised
+            with rollout_threads(0, 10) as n:
+                assert n == numba.get_num_threads() >= 2
+                assert all(os.sched_getscheduler(t) == os.SCHED_FIFO for t in tids)
+    finally:
+        busy.kill()
+        busy.wait()
+    assert {t: os.sched_getscheduler(t) for t in tids} == before
+
+
+def test_a_pool_that_cannot_be_raised_plans_on_the_free_cores(monkeypatch):
+    from paddlecatch.planner_threads import _gettid, pool_thread_ids
+
+    if not sys.platform.startswith("linux") or numba.get_num_threads() < 2:
+        pytest.skip("needs two threads")
+    tids = pool_thread_ids()
+    policies = {t: os.sched_getscheduler(t) for t in tids}
+    real = os.sched_setscheduler
+
+    def refuse(tid, policy, param):
+        if tid != _gettid() and policy == os.SCHED_FIFO:
+            raise PermissionError("not allowed")
+        return real(tid, policy, param)
+
+    monkeypatch.setattr(os, "sched_getscheduler", lambda tid: os.SCHED_OTHER)
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    monkeypatch.setattr("paddlecatch.planner_threads.free_cores", lambda: 1)
+    with rollout_threads(0, 10) as n:
+        assert n == 1
+    monkeypatch.undo()
+    assert {t: os.sched_getscheduler(t) for t in tids} == policies

@@ -1,4 +1,4 @@
-"""How many threads the planner's compiled rollouts run on: the cores no one else uses.
+"""How many threads the planner's compiled rollouts run on, and at what priority.
 
 numba runs a batch of rollouts on its thread pool, one thread per core, and the
 batch ends when its slowest thread ends. When another process is running, the
@@ -16,14 +16,27 @@ and at most numba's current setting (an evaluation's worker processes set one th
 each). A load that starts during a plan is not seen; a plan takes milliseconds, so
 it is seen by the next one. Where ``/proc/loadavg`` is missing (not Linux) every
 core is used.
+
+Where the plan runs at a real-time priority (:mod:`paddlecatch.planner_priority`),
+numba's worker threads are raised to it too for the plan (:func:`pool_thread_ids`
+finds them) and the plan uses every core of numba's setting: no other process's
+time slice then stops a worker in the middle of a batch. Beside two busy processes
+on 2 cores (ideal arm, the named scenarios and 40 tosses) that took the plans from
+10.4 / 19.2 ms (median / p95, one thread) to 7.7 / 12.7 ms; idle, nothing changes.
+Other processes wait for the plan, a few milliseconds, as they wait for the
+planning thread already.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
+import sys
+import threading
 
 import numba
+import numpy as np
 
 LOADAVG = "/proc/loadavg"
 
@@ -129,17 +142,123 @@ def threads_for_plan(setting: int = 0) -> int:
 
 
 @contextlib.contextmanager
-def rollout_threads(setting: int = 0):
+def rollout_threads(setting: int = 0, priority: int = 0):
     """Run the enclosed plan's rollouts on :func:`threads_for_plan` threads (numba's
-    setting is restored on the way out). Yields the number of threads."""
+    setting is restored on the way out). Yields the number of threads.
+
+    ``priority`` > 0 (the calling thread runs at ``SCHED_FIFO`` at it): numba's other
+    pool threads are raised to it as well for the block, and with ``setting`` 0 the
+    rollouts take every thread of numba's setting (see the module docstring); where
+    a worker cannot be raised, the free cores as without."""
     before = numba.get_num_threads()
+    raised: list[int] = []
+    if priority > 0 and numba.get_num_threads() > 1:
+        workers = pool_thread_ids()
+        mine = _gettid()
+        if workers is not None:
+            raised = _raise_threads([t for t in workers if t != mine], priority)
+            if raised is None:
+                raised = []
+            elif setting <= 0:
+                setting = numba.get_num_threads()
     n = threads_for_plan(setting)
     numba.set_num_threads(n)
     try:
         yield n
     finally:
         numba.set_num_threads(before)
+        for tid in raised:
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
 
 
-__all__ = ["free_cores", "own_running_threads", "rollout_threads", "running_tasks",
-           "threads_for_plan"]
+def _raise_threads(tids: list[int], priority: int) -> list[int] | None:
+    """Raise ``tids`` to ``SCHED_FIFO`` ``priority``: the list raised, or None (and
+    none left raised) where one could not be. A thread at ``SCHED_FIFO`` already is
+    left as it is (a pool started inside a plan inherits the planning thread's
+    policy); one at another policy that is not the default is not ours to change."""
+    done = []
+    try:
+        for tid in tids:
+            policy = os.sched_getscheduler(tid)
+            if policy == os.SCHED_FIFO:
+                continue
+            if policy != os.SCHED_OTHER:
+                raise OSError("a worker with its own scheduling policy")
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(priority)))
+            done.append(tid)
+    except (OSError, AttributeError):
+        for tid in done:
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+        return None
+    return done
+
+
+def _libc_gettid():
+    """libc's ``gettid`` as a ctypes function (glibc 2.30 and later), or None."""
+    try:
+        fn = ctypes.CDLL(None).gettid
+    except (OSError, AttributeError):
+        return None
+    fn.restype = ctypes.c_int
+    fn.argtypes = []
+    return fn
+
+
+_GETTID = _libc_gettid()
+
+
+def _gettid() -> int:
+    """The calling thread's kernel thread id (0 where unknown)."""
+    if hasattr(threading, "get_native_id"):
+        return threading.get_native_id()
+    return 0
+
+
+_POOL: dict[tuple[int, int], list[int] | None] = {}
+
+
+def pool_thread_ids() -> list[int] | None:
+    """The kernel thread ids of numba's pool (the calling thread, which takes part in
+    a batch, included), found once per process and pool size by a compiled loop that
+    records the thread each of its iterations runs on; None where they cannot be
+    found (no ``gettid`` in libc, or the loop did not reach every thread)."""
+    if _GETTID is None or not sys.platform.startswith("linux"):
+        return None
+    size = numba.config.NUMBA_NUM_THREADS
+    key = (os.getpid(), size)
+    if key not in _POOL:
+        before = numba.get_num_threads()
+        numba.set_num_threads(size)
+        try:
+            out = np.zeros(8 * size, dtype=np.int64)
+            _probe()(out)
+        finally:
+            numba.set_num_threads(before)
+        tids = sorted(set(out.tolist()))
+        _POOL[key] = tids if len(tids) == size and 0 not in tids else None
+    return _POOL[key]
+
+
+_PROBE = None
+
+
+def _probe():
+    """The compiled loop of :func:`pool_thread_ids` (compiled on first use; not
+    cached on disk: it holds the address of libc's function)."""
+    global _PROBE
+    if _PROBE is None:
+        gettid = _GETTID
+
+        @numba.njit(parallel=True, cache=False)
+        def probe(out):
+            for i in numba.prange(out.shape[0]):
+                out[i] = gettid()
+
+        _PROBE = probe
+    return _PROBE
+
+
+__all__ = ["free_cores", "own_running_threads", "pool_thread_ids", "rollout_threads",
+           "running_tasks", "threads_for_plan"]

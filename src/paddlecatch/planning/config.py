@@ -89,8 +89,9 @@ class PlannerConfig:
             default): the cores no other task is running on at the start of
             each plan (:mod:`paddlecatch.planner_threads`), n > 0: n [-].
         realtime_priority: each plan runs at ``SCHED_FIFO`` at this priority
-            (1-99) on the thread that plans, where the process is allowed to
-            (:mod:`paddlecatch.planner_priority`), else at the normal priority;
+            (1-99) on the thread that plans and numba's rollout threads, where the
+            process is allowed to (:mod:`paddlecatch.planner_priority`,
+            :mod:`paddlecatch.planner_threads`), else at the normal priority;
             0: always the normal priority [-].
         max_replans: after an unplanned separation (a bounce, a ball rolling
             off the rim) the catcher replans from the ball's state at most this

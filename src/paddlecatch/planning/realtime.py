@@ -82,7 +82,7 @@ from paddlecatch.control.references import BallStopReference, InterceptSpline
 from paddlecatch.control.solve import SolverGains
 from paddlecatch.identity_cache import by_identity
 from paddlecatch.planner_priority import realtime_priority
-from paddlecatch.planner_threads import rollout_threads
+from paddlecatch.planner_threads import pool_thread_ids, rollout_threads
 from paddlecatch.planning.candidates import ReferenceFamily, make_candidates, references
 from paddlecatch.planning.config import PlannerConfig
 from paddlecatch.planning.fast_rollout import ContactState, fast_rollout
@@ -622,8 +622,11 @@ def plan_realtime(
     tic = time.perf_counter()
     # BLAS threads would take the cores from the rollouts; the rollouts take the free ones
     # and, where allowed, the planning thread a real-time priority (a robot's cores are shared)
-    with realtime_priority(int(system.planner.realtime_priority)) as raised, \
-            one_blas_thread(), rollout_threads(int(system.planner.rollout_threads)):
+    priority = int(system.planner.realtime_priority)
+    if priority > 0 and numba.get_num_threads() > 1:
+        pool_thread_ids()  # numba's pool started first: its threads would inherit the raise
+    with realtime_priority(priority) as raised, one_blas_thread(), \
+            rollout_threads(int(system.planner.rollout_threads), priority if raised else 0):
         plan, reason, counts, path, explain = _plan(system, ball, t_now, q_now, strides, keep,
                                                     dq_now, ddq_now, face)
     return PlanResult(plan, reason, counts, 1e3 * (time.perf_counter() - tic), path,
