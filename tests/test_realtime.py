@@ -46,8 +46,10 @@ def test_plan_found_where_the_search_was_coarse_is_polished(system):
     where only every 12th candidate was screened, and without refining around it the
     exhaustive search's choice a few ms away was missed (these six disagreed; a seventh,
     60, now has the exhaustive choice on a 2 ms island between candidates that fold the
-    forearm onto the base, which no coarse-to-fine search is sure to find)."""
-    for seed in (22, 25, 26, 32, 51, 91):
+    forearm onto the base, which no coarse-to-fine search is sure to find). On 146 the
+    search itself now lands next to the choice, and only the polish reaches it (without
+    the polish it disagrees)."""
+    for seed in (22, 25, 26, 32, 51, 91, 146):
         sc = get_scenario("random", seed, "toss")
         sy, ball = with_start_pose(system, sc), sc.initial_state()
         fast = plan_realtime(sy, ball)
