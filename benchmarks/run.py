@@ -349,7 +349,7 @@ def print_table(r: dict, args) -> None:
         loads = r["shared_cores"]
         allowed = "allowed" if can_raise() else "NOT allowed here: both rows at normal priority"
         print("\nstage 0 (ms) on shared cores: N busy processes beside the real-time planner;"
-              f" rt = its thread at real-time priority ({allowed}), nrm = normal priority")
+              f" rt = its threads at real-time priority ({allowed}), nrm = normal priority")
         print(f"{'scenario':<13}" + "".join(
             f"{'N=' + str(x['load']) + (' rt' if x['priority'] == 'realtime' else ' nrm'):>11}"
             f"{'p95':>7}" for x in loads))
