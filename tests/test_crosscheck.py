@@ -17,7 +17,7 @@ from paddlecatch.robot.paddle import PaddleGeometry
 
 mujoco = pytest.importorskip("mujoco")
 
-from paddlecatch.crosscheck import (  # noqa: E402  (after the importorskip)
+from paddlecatch.crosscheck import (
     crosscheck_arrays,
     crosscheck_episode,
     crosscheck_run,
@@ -25,7 +25,7 @@ from paddlecatch.crosscheck import (  # noqa: E402  (after the importorskip)
     replay,
     run_parameters,
 )
-from paddlecatch.mujoco_world import build_world, world_for  # noqa: E402
+from paddlecatch.mujoco_world import build_world, world_for
 
 PHYSICS, PADDLE = PhysicsConfig(), PaddleGeometry()
 R = PHYSICS.ball_radius

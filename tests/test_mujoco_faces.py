@@ -10,8 +10,8 @@ from paddlecatch.robot.paddle import PaddleGeometry
 
 mujoco = pytest.importorskip("mujoco")
 
-from paddlecatch.crosscheck import replay  # noqa: E402  (after the importorskip)
-from paddlecatch.mujoco_world import FACE_E_TOL, world_for  # noqa: E402
+from paddlecatch.crosscheck import replay
+from paddlecatch.mujoco_world import FACE_E_TOL, world_for
 
 PHYSICS = PhysicsConfig()
 R = PHYSICS.ball_radius

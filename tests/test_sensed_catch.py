@@ -5,18 +5,18 @@ import dataclasses
 import numpy as np
 import pytest
 
+from paddlecatch.ball.kernels import predict_flight_fast
 from paddlecatch.ball.scenarios import get_scenario
 from paddlecatch.configure import build_system
 from paddlecatch.episode import Episode, run_episode
-from paddlecatch.ball.kernels import predict_flight_fast
+from paddlecatch.exceptions import ConfigError
 from paddlecatch.outcome import first_contact_index, summarize
 from paddlecatch.planning.realtime import plan_realtime
-from paddlecatch.sensing.camera_sensor import CameraSensor
 from paddlecatch.sensed_catch import planning_system
 from paddlecatch.sensing.camera import CameraConfig
+from paddlecatch.sensing.camera_sensor import CameraSensor
 from paddlecatch.sensing.config import ReplanConfig, SensingConfig
 from paddlecatch.sensing.estimator import EstimatorConfig
-from paddlecatch.exceptions import ConfigError
 
 
 @pytest.fixture(scope="module")

@@ -51,7 +51,7 @@ def test_mujoco_kinematics_agree_with_pinocchio(tmp_path, system):
     xml = compose_urdf(mesh_paths="absolute")
     # MuJoCo cannot read the DAE visual meshes: keep the STL collision geometry only,
     # and keep every link a body so the tip frame can be looked up
-    xml = re.sub(r"<visual>.*?</visual>", "", xml, flags=re.S)
+    xml = re.sub(r"<visual>.*?</visual>", "", xml, flags=re.DOTALL)
     xml = re.sub(r"(<robot[^>]*>)", r'\1<mujoco><compiler fusestatic="false" strippath="false"/>'
                  r"</mujoco>", xml, count=1)
     path = tmp_path / "robot.urdf"

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from paddlecatch.ball.scenarios import START_POSES
 from paddlecatch.eval_backends import (  # noqa: F401 - available_cores, worker_count: API
     WORKERS_STOP_S,
     available_cores,
@@ -28,9 +29,9 @@ from paddlecatch.eval_backends import (  # noqa: F401 - available_cores, worker_
     worker_count,
 )
 from paddlecatch.eval_worker import PER_THROW, WorkerSetup, freeze_overrides, thaw_overrides
-from paddlecatch.ball.scenarios import START_POSES
 from paddlecatch.exceptions import ConfigError
 from paddlecatch.throw_family import Ranges
+
 
 def _worst(values) -> float | None:
     vals = [v for v in values if v is not None]
@@ -73,7 +74,7 @@ def _stats(values: list[float]) -> dict | None:
     if not len(vals):
         return None
     return {"median": float(np.median(vals)), "p95": float(np.percentile(vals, 95)),
-            "n": int(len(vals))}
+            "n": len(vals)}
 
 
 class _Progress:

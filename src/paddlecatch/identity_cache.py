@@ -10,7 +10,8 @@ beside the result, so an id reused by a new object never returns a stale entry.
 from __future__ import annotations
 
 import functools
-from typing import Callable, TypeVar
+from collections.abc import Callable
+from typing import TypeVar
 
 R = TypeVar("R")
 

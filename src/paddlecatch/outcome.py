@@ -245,11 +245,11 @@ def sensing_summary(record) -> dict:
                "v": float(np.linalg.norm(e[0, 1] - e[1, 1]))}
     return {
         "mode": record.mode,
-        "plans": int(len(record.plan_t)),
+        "plans": len(record.plan_t),
         "plans_adopted": int(np.sum(record.plan_adopted)),
         "planning_ms_median": float(np.median(record.plan_ms)) if len(record.plan_ms) else None,
         "first_plan_t": float(record.plan_t[0]) if len(record.plan_t) else None,
-        "frames": int(len(record.frame_t)),
+        "frames": len(record.frame_t),
         "frames_gated": int(np.sum(~record.frame_accepted)),
         "estimation_error_at_intercept": err,
         "camera": record.camera,

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from paddlecatch.robot.collision_kernels import BodyClearance
 from paddlecatch.ball.state import BallState
 from paddlecatch.control.catcher import Catcher, CatchTargets
 from paddlecatch.control.limiter import JointLimiter
@@ -33,6 +32,7 @@ from paddlecatch.episode import MAX_REPLAN_TRIES
 from paddlecatch.planning.intercept import PlanResult
 from paddlecatch.planning.realtime import plan_realtime
 from paddlecatch.planning.system import CatchSystem
+from paddlecatch.robot.collision_kernels import BodyClearance
 
 
 class _DesiredCommand:

@@ -285,16 +285,16 @@ def ground_clearances(model: CollisionModel, q: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
-    "CollisionModel",
-    "PADDLE_SIDE",
     "ARM_LINKS",
-    "FOREARM_LINKS",
     "BASE_LINKS",
     "DISC_NAME",
-    "joint_frames",
+    "FOREARM_LINKS",
+    "PADDLE_SIDE",
+    "CollisionModel",
+    "arm_clearances",
     "capsules_world",
     "disc_world",
-    "self_clearances",
-    "arm_clearances",
     "ground_clearances",
+    "joint_frames",
+    "self_clearances",
 ]

@@ -130,4 +130,4 @@ def _condition_numbers(J, length_scale):
     return out
 
 
-__all__ = ["BatchKinematics", "task_jacobian", "condition_numbers"]
+__all__ = ["BatchKinematics", "condition_numbers", "task_jacobian"]

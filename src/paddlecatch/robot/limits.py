@@ -157,12 +157,12 @@ def _worst(kind: str, ratio: np.ndarray, values: np.ndarray, bound: np.ndarray) 
 
 
 __all__ = [
-    "JOINT_NAMES",
-    "JointLimits",
-    "CartesianLimits",
-    "FRANKA_PANDA_LIMITS",
     "FRANKA_CARTESIAN_LIMITS",
+    "FRANKA_PANDA_LIMITS",
+    "JOINT_NAMES",
     "READY_POSE",
+    "CartesianLimits",
+    "JointLimits",
     "LimitUsage",
     "motion_limit_usage",
 ]

@@ -119,7 +119,7 @@ def _paddle_xml(paddle: PaddleGeometry) -> str:
 
 def _lock_finger(xml: str, joint: str, opening: float, axis_sign: float) -> str:
     """Turn a prismatic finger joint into a fixed joint at ``opening`` [m]."""
-    pattern = re.compile(rf'<joint name="{joint}" type="prismatic">(.*?)</joint>', re.S)
+    pattern = re.compile(rf'<joint name="{joint}" type="prismatic">(.*?)</joint>', re.DOTALL)
     match = pattern.search(xml)
     if match is None:
         raise ModelError(f"panda.urdf has no prismatic joint {joint}")
@@ -152,7 +152,7 @@ def compose_urdf(paddle: PaddleGeometry | None = None, mesh_paths: str = "packag
         raise ValueError("mesh_paths must be 'package' or 'absolute'")
     root = example_robot_data_dir()
     xml = (root / PANDA_URDF_RELATIVE).read_text()
-    xml = re.sub(r"<!--.*?-->", "", xml, flags=re.S)
+    xml = re.sub(r"<!--.*?-->", "", xml, flags=re.DOTALL)
     xml = xml.replace('<robot name="panda"', '<robot name="panda_paddle"', 1)
     xml = _lock_finger(xml, "panda_finger_joint1", paddle.finger_opening, +1.0)
     xml = _lock_finger(xml, "panda_finger_joint2", paddle.finger_opening, -1.0)

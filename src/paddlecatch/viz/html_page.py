@@ -12,7 +12,7 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 DPI = 100  # px per inch of the embedded figures
 STYLE = ("body{font-family:sans-serif;margin:1.5em;max-width:1100px;color:#222}"

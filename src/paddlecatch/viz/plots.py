@@ -15,10 +15,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from paddlecatch.control.phases import Phase  # noqa: E402
+from paddlecatch.control.phases import Phase
 
 PHASE_NAMES = {
     Phase.WAITING: "waiting", Phase.INTERCEPT: "intercept", Phase.DECELERATE: "decelerate",
