@@ -210,24 +210,23 @@ _GETTID = _libc_gettid()
 
 
 def _gettid() -> int:
-    """The calling thread's kernel thread id (0 where unknown)."""
-    if hasattr(threading, "get_native_id"):
-        return threading.get_native_id()
-    return 0
+    """The calling thread's kernel thread id."""
+    return threading.get_native_id()
 
 
-_POOL: dict[tuple[int, int], list[int] | None] = {}
+_POOL: dict[tuple[int, int, int], list[int] | None] = {}
 
 
 def pool_thread_ids() -> list[int] | None:
     """The kernel thread ids of numba's pool (the calling thread, which takes part in
-    a batch, included), found once per process and pool size by a compiled loop that
-    records the thread each of its iterations runs on; None where they cannot be
-    found (no ``gettid`` in libc, or the loop did not reach every thread)."""
+    a batch, included), found once per process, calling thread (OpenMP gives each
+    thread that starts parallel work its own team) and pool size by a compiled loop
+    that records the thread each of its iterations runs on; None where they cannot
+    be found (no ``gettid`` in libc, or the loop did not reach every thread)."""
     if _GETTID is None or not sys.platform.startswith("linux"):
         return None
     size = numba.config.NUMBA_NUM_THREADS
-    key = (os.getpid(), size)
+    key = (os.getpid(), _gettid(), size)
     if key not in _POOL:
         before = numba.get_num_threads()
         numba.set_num_threads(size)
