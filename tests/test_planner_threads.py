@@ -143,7 +143,9 @@ def test_a_realtime_plan_raises_the_pool_and_takes_every_core():
 
 
 def test_a_pool_that_cannot_be_raised_plans_on_the_free_cores(monkeypatch):
-    from paddlecatch.planner_threads import _gettid, pool_thread_ids
+    import threading
+
+    from paddlecatch.planner_threads import pool_thread_ids
 
     if not sys.platform.startswith("linux") or numba.get_num_threads() < 2:
         pytest.skip("needs two threads")
@@ -152,7 +154,7 @@ def test_a_pool_that_cannot_be_raised_plans_on_the_free_cores(monkeypatch):
     real = os.sched_setscheduler
 
     def refuse(tid, policy, param):
-        if tid != _gettid() and policy == os.SCHED_FIFO:
+        if tid != threading.get_native_id() and policy == os.SCHED_FIFO:
             raise PermissionError("not allowed")
         return real(tid, policy, param)
 

@@ -152,15 +152,13 @@ def rollout_threads(setting: int = 0, priority: int = 0):
     a worker cannot be raised, the free cores as without."""
     before = numba.get_num_threads()
     raised: list[int] = []
-    if priority > 0 and numba.get_num_threads() > 1:
-        workers = pool_thread_ids()
-        mine = _gettid()
-        if workers is not None:
-            raised = _raise_threads([t for t in workers if t != mine], priority)
-            if raised is None:
-                raised = []
-            elif setting <= 0:
-                setting = numba.get_num_threads()
+    workers = pool_thread_ids() if priority > 0 and before > 1 else None
+    if workers is not None:
+        mine = threading.get_native_id()
+        done = _raise_threads([t for t in workers if t != mine], priority)
+        if done is not None:
+            raised = done
+            setting = setting if setting > 0 else before
     n = threads_for_plan(setting)
     numba.set_num_threads(n)
     try:
@@ -209,11 +207,6 @@ def _libc_gettid():
 _GETTID = _libc_gettid()
 
 
-def _gettid() -> int:
-    """The calling thread's kernel thread id."""
-    return threading.get_native_id()
-
-
 _POOL: dict[tuple[int, int, int], list[int] | None] = {}
 
 
@@ -226,7 +219,7 @@ def pool_thread_ids() -> list[int] | None:
     if _GETTID is None or not sys.platform.startswith("linux"):
         return None
     size = numba.config.NUMBA_NUM_THREADS
-    key = (os.getpid(), _gettid(), size)
+    key = (os.getpid(), threading.get_native_id(), size)
     if key not in _POOL:
         before = numba.get_num_threads()
         numba.set_num_threads(size)

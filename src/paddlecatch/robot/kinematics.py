@@ -105,23 +105,11 @@ def condition_numbers(J_task: np.ndarray, length_scale: float) -> np.ndarray:
 
 @njit(cache=True, nogil=True)
 def _condition_numbers(J, length_scale):
-    B = J.shape[0]
-    out = np.empty(B)
-    A = np.empty((5, 7))
-    G = np.empty((5, 5))
-    for b in range(B):
-        for r in range(5):
-            f = 1.0 / length_scale if r < 3 else 1.0
-            for c in range(7):
-                A[r, c] = J[b, r, c] * f
-        for r in range(5):
-            for c in range(r, 5):
-                acc = 0.0
-                for k in range(7):
-                    acc += A[r, k] * A[c, k]
-                G[r, c] = acc
-                G[c, r] = acc
-        eig = np.linalg.eigvalsh(G)
+    out = np.empty(J.shape[0])
+    for b in range(J.shape[0]):
+        A = J[b].copy()
+        A[:3] /= length_scale
+        eig = np.linalg.eigvalsh(A @ A.T)
         if eig[0] > 1e-10 * eig[4]:
             out[b] = np.sqrt(eig[4] / eig[0])
         else:
