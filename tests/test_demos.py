@@ -4,14 +4,37 @@ import numpy as np
 import pytest
 
 from paddlecatch.ball.scenarios import get_scenario
-from paddlecatch.episode import run_episode
+from paddlecatch.control import kernels as K
+from paddlecatch.episode import run_episode, with_start_pose
 from paddlecatch.outcome import first_contact_index, summarize
+from paddlecatch.robot.collision import ground_clearances
 
 
 @pytest.fixture(scope="module", params=["drop-down", "side", "other-side"])
 def demo(request, system):
     episode = run_episode(system, get_scenario(request.param))
     return episode, summarize(episode)
+
+
+def test_stage_2_is_the_motion_the_planner_checked(demo, system):
+    """The planner's rollout checks stage 2 with the ball on its stopping path; the
+    executed stage 2 follows the ball itself. Within 1 cm of that path over the
+    slowdown, and no part of the robot (its capsules) below the ground. Without the
+    catcher's correction of the tip's drift over a tick (``Catcher._tip_drift``) the
+    ``side`` demo's ball ran 3.7 cm past the path and the hand went 2 cm into the
+    ground, where the plan had kept 7 mm above it."""
+    ep, _ = demo
+    br = ep.plan.plan.ball_ref
+    p_ref, v_ref, a_ref = np.empty(3), np.empty(3), np.empty(3)
+    slowing = np.flatnonzero((ep.t >= br.t_c[0]) & (ep.t <= br.t_c[0] + br.slowdown[0]))
+    off_path = []
+    for i in slowing:
+        K.stop_into(ep.t[i], br.t_c[0], br.slowdown[0], br.p_c[0], br.v_c[0], br.a_c[0],
+                    p_ref, v_ref, a_ref)
+        off_path.append(np.linalg.norm(ep.ball_pos[i] - p_ref))
+    assert max(off_path) < 0.01
+    lowest = ground_clearances(with_start_pose(system, ep.scenario).collision, ep.q).min()
+    assert lowest >= 0.0
 
 
 def test_demo_is_caught(demo):

@@ -159,6 +159,10 @@ class Catcher:
     ball_accel_offset: np.ndarray | None = None
     rest_unseen: bool = False
     body: Callable[[np.ndarray], float] | None = None
+    # the tip position [m] at the last tick and the tip velocity [m/s] its command gave to
+    # first order (J dq): what the stage-2 command corrects its next tick by (see _track)
+    _p_tip_last: np.ndarray | None = None
+    _v_tip_expected: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def face(self) -> int:
@@ -208,6 +212,9 @@ class Catcher:
             dq = dq_des
         # the commands are fresh arrays, never changed after they are returned: kept as they are
         self._dq_before, self._dq_last = self._dq_last, dq
+        executed = np.zeros(7) if self.phase == Phase.FROZEN and self.limiter is None else dq
+        self._p_tip_last = arm.p_world_tip[0].copy()
+        self._v_tip_expected = arm.J_world_tip[0, :3] @ executed
         if self.replan_enabled:
             self._watch_separation(t, arm, p_ball, v_ball)
         resting = self.limiter is None or self.limiter.at_rest
@@ -417,7 +424,25 @@ class Catcher:
                     len(joint) - 1)
             return joint[k].copy()
         ref = self._reference(t, arm, p_ball, v_ball)
+        if self.phase in (Phase.DECELERATE, Phase.LEVEL_AND_HOLD):
+            ref.v_d[0] += self._tip_drift(arm)
         return self._scaled(self._track_reference(q, arm, ref), t)
+
+    def _tip_drift(self, arm: ArmKinematics) -> np.ndarray:
+        """(3,) [m/s] the tip velocity the last command gave to first order (J dq) less
+        the tip's motion over that tick: the arc a constant joint velocity sweeps (the
+        arm's centripetal terms, about (1/2) dJ/dt dq dt: 5-15 mm/s a tick at the
+        ideal arm's stage-2 speeds). Stage 2 commands the ball's velocity plus the
+        deceleration of one tick, and the ball on the face moves as the face does: left
+        uncorrected, that drift adds up tick by tick (the ``side`` demo's ball came to
+        rest 3.5 cm further along its stopping path than planned, the hand 2 cm into the
+        ground), while the planner's rollout, which tracks the stopping path itself,
+        never sees it. Added to the next command, it keeps the ball on the planned
+        path. Zero before the first tick."""
+        if self._p_tip_last is None:
+            return np.zeros(3)
+        moved = (arm.p_world_tip[0] - self._p_tip_last) / self.physics.dt
+        return self._v_tip_expected - moved
 
     # -- phases ---------------------------------------------------------------------------
 
