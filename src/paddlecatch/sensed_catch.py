@@ -98,9 +98,14 @@ REST_SIGMAS = 2.0  # the across-face speed within this many sigmas of the estima
 
 
 @by_identity
-def planning_system(system: CatchSystem, drag: bool, drag_coefficient: float) -> CatchSystem:
+def planning_system(system: CatchSystem, drag: bool, drag_coefficient: float,
+                    min_lead_time: float | None = None) -> CatchSystem:
     """``system`` with the physics the estimator assumes (its drag): what the planner
-    predicts the ball's path with."""
+    predicts the ball's path with; ``min_lead_time`` [s] (None: the planner's own) the
+    earliest intercept after a plan from the waiting arm."""
+    if min_lead_time is not None and min_lead_time != system.planner.min_lead_time:
+        planner = dataclasses.replace(system.planner, min_lead_time=min_lead_time)
+        system = dataclasses.replace(system, planner=planner)
     if system.physics.drag == drag and (
             not drag or system.physics.drag_coefficient == drag_coefficient):
         return system
@@ -139,7 +144,8 @@ class SensedCatch:
         est = sensing.estimator
         self.system = system
         self.cfg = sensing.replan
-        self.planner_system = planning_system(system, est.drag, est.drag_coefficient)
+        self.planner_system = planning_system(system, est.drag, est.drag_coefficient,
+                                              self.cfg.intercept_lead_s)
         self.sensor = make_sensor("camera", sensing.camera, est, system.physics)
         self.plans: list[PlanRecord] = []
         self.plan: PlanResult | None = None

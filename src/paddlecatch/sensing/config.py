@@ -22,6 +22,8 @@ class ReplanConfig:
             (the paddle must meet the ball within the stickiness, 0.1 m/s).
         min_lead_s: no new plan later than this before stage 1 ends [s] (the planned
             intercept, or the closing window's start; the last plan stands).
+        intercept_lead_s: a plan from the waiting arm meets the ball this long after
+            it is made at the earliest [s] (None: the planner's ``min_lead_time``).
         separation_m: once the paddle has felt the ball, it is believed to ride on the
             face until a measurement shows it this far off it [m].
         blend_s: after a retarget of the moving ideal arm, its command blends from the
@@ -56,6 +58,7 @@ class ReplanConfig:
     tol_position_m: float = 0.004
     tol_velocity_mps: float = 0.03
     min_lead_s: float = 0.08
+    intercept_lead_s: float | None = None
     separation_m: float = 0.015
     blend_s: float = 0.03
     while_moving: bool = True
@@ -78,6 +81,8 @@ class ReplanConfig:
                   "window_tau_s": (self.window_tau_s, 0.001, 1.0),
                   "bounces_ready_sigma_p_m": (self.bounces_ready_sigma_p_m, 1e-5, 1.0),
                   "bounces_ready_sigma_v_mps": (self.bounces_ready_sigma_v_mps, 1e-4, 10.0)}
+        if self.intercept_lead_s is not None:
+            checks["intercept_lead_s"] = (self.intercept_lead_s, 0.02, 1.0)
         check_ranges("replan", checks)
 
 
