@@ -174,3 +174,41 @@ def test_the_hold_refuses_to_fold_the_arm_into_itself(system):
     ref = np.minimum(self_clearances(system.collision, q).min(axis=1),
                      arm_clearances(system.collision, q).min(axis=1))
     assert np.allclose([body(x) for x in q], np.minimum(ref, body.cap), atol=1e-12)
+
+
+class _Bow:
+    """A controller of one's own: joint 2 forward at 4 rad/s, the paddle then the arm
+    into the ground."""
+
+    def tick(self, t, q, arm, p_ball, v_ball):
+        return np.array([0.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_an_arm_driven_into_the_ground_has_collided_in_both_engines():
+    pytest.importorskip("mujoco")
+    import paddlecatch
+    from paddlecatch.crosscheck import crosscheck_episode
+
+    ep = paddlecatch.simulate("drop-down", controller=_Bow())
+    reason = ep.summary()["reason"]
+    assert ep.outcome == "collided", reason
+    assert reason.startswith("the robot struck the ground: paddle_disc at t = 0.2"), reason
+    mujoco = crosscheck_episode(ep.record)
+    assert mujoco.outcome == "collided" and mujoco.agrees, mujoco.reason
+    assert mujoco.min_robot_height < -0.1  # the meshes went deep into the floor too
+
+
+def test_the_environment_ends_an_episode_whose_arm_strikes_the_ground():
+    pytest.importorskip("gymnasium")
+    from paddlecatch.envs import CatchEnv
+
+    env = CatchEnv(action_repeat=1)
+    env.reset(options={"scenario": "drop-down"})
+    bow = _Bow().tick(0.0, None, None, None, None)
+    while True:
+        _, reward, terminated, truncated, info = env.step(bow)
+        if terminated or truncated:
+            break
+    assert terminated and info["outcome"] == "collided", info["reason"]
+    assert "paddle_disc" in info["reason"] and info["t_s"] == pytest.approx(0.229, abs=0.005)
+    assert reward <= -env.config.reward.failure_penalty

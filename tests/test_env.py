@@ -15,7 +15,7 @@ from paddlecatch.envs import CatchEnv, CatchEnvConfig, PlannerPolicy, RewardConf
 from paddlecatch.exceptions import ConfigError, ScenarioError
 from paddlecatch.robot.limits import motion_limit_usage
 
-ENDINGS = {"caught", "dropped", "blocked", "missed"}
+ENDINGS = {"caught", "dropped", "blocked", "missed", "collided"}
 NORMALIZE_WARNING = "symmetric and normalized"  # our actions are in SI units, by design
 
 

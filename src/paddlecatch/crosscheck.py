@@ -44,6 +44,7 @@ from paddlecatch.mujoco_world import MujocoWorld, import_mujoco, world_for
 from paddlecatch.outcome import (
     CREEP_ACCEL,
     CREEP_WINDOW,
+    GROUND_TOLERANCE,
     MIN_RECORD_AFTER_STOP,
     REST_SPEED,
     contact_runs,
@@ -233,7 +234,9 @@ class CrosscheckResult:
 
     Attributes:
         outcome, reason: MuJoCo's outcome (``caught``, ``released``, ``blocked``,
-            ``dropped``, ``missed``) and why.
+            ``dropped``, ``missed``, or ``collided``: a robot mesh more than
+            ``GROUND_TOLERANCE`` below the floor, as the program's capsules are
+            judged) and why.
         first_contact_t: first ball-disc touch in MuJoCo [s] (or None).
         contacts: separate disc contacts after the first (20 ms separations split).
         bounces: disc impacts faster than ``stickiness``; ground_bounces: floor
@@ -437,6 +440,12 @@ def crosscheck_arrays(t, q, dq, p_ball0, v_ball0, w_ball0, physics: PhysicsConfi
         arm_stopped_t = stop_time_from_dq(t, dq)
     outcome, reason, details = classify_trace(trace, physics, after, arm_stopped_t)
     clearance = arm_clearance(world, t, q)
+    if outcome != "blocked" and clearance.min_robot_height < -GROUND_TOLERANCE:
+        # as the program (:func:`paddlecatch.outcome.classify`): a robot in the floor
+        outcome = "collided"
+        reason = (f"the robot struck the ground: {clearance.lowest_body} "
+                  f"{-clearance.min_robot_height * 1e3:.1f} mm below it at "
+                  f"t = {clearance.lowest_t:.3f} s")
     speed, accel = end_motion(trace)
     first = details["first"]
     return CrosscheckResult(

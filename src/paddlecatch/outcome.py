@@ -11,6 +11,12 @@ Outcomes:
   blocked one); the reason names the part
   (and, when no intercept was planned, why: a throw the planner rejects still
   hits the arm waiting for it);
+* ``collided``: the robot itself struck the ground - a part of it (its collision
+  capsules, which contain the meshes, or the paddle disc) more than
+  ``GROUND_TOLERANCE`` below it at some instant: a real arm would have hit the
+  floor there, whatever became of the ball (the reason names the part, the depth
+  and the time). The built-in planner never plans such a motion; a camera's catcher
+  steering on a noisy estimate, or a controller of your own, can drive one;
 * ``missed``: a plan existed (or a controller other than the built-in catcher
   ran the episode, :mod:`paddlecatch.controller`) but the ball never touched
   the paddle;
@@ -37,6 +43,7 @@ import numpy as np
 
 from paddlecatch.ball.physics import ContactEvent
 from paddlecatch.episode import BUILTIN, Episode
+from paddlecatch.robot.collision import ground_clearances
 from paddlecatch.robot.limits import motion_limit_usage
 
 FORMAT_VERSION = 1
@@ -45,6 +52,9 @@ REST_SPEED = 0.02  # m/s
 MIN_RECORD_AFTER_STOP = 0.5  # s
 CREEP_WINDOW = 0.3  # s at the end of the recording over which creep is measured
 CREEP_ACCEL = 3e-3  # m/s^2: relative acceleration of a ball that stays at rest (tilt 0.018 deg)
+# m: a part of the robot this far below the ground has struck it (the capsules contain the
+# meshes, a few millimetres loose; the planner keeps its plans 5 mm above it)
+GROUND_TOLERANCE = 0.002
 
 
 def first_contact_index(ep: Episode) -> int | None:
@@ -109,6 +119,20 @@ def rest_time(ep: Episode, start: int) -> float | None:
     return float(ep.t[row]) if row < len(ep.t) else None
 
 
+def robot_below_ground(ep: Episode) -> tuple[str, float, float] | None:
+    """(part, t [s]) of the first instant a part of the robot (its collision capsules or
+    the paddle disc) is more than ``GROUND_TOLERANCE`` below the ground, and the
+    deepest it goes over the recording [m]; None where it never does."""
+    cm = ep.system.collision
+    heights = ground_clearances(cm, np.asarray(ep.q, dtype=float))
+    below = np.flatnonzero(heights.min(axis=1) < -GROUND_TOLERANCE)
+    if not len(below):
+        return None
+    k = int(below[0])
+    names = [cm.part_names[i] for i in cm.ground_parts] + [cm.part_names[cm.disc_index]]
+    return names[int(np.argmin(heights[k]))], float(ep.t[k]), float(-heights.min())
+
+
 def classify(ep: Episode) -> tuple[str, str, dict]:
     """(outcome, reason, details) of an episode."""
     dt = ep.system.physics.dt
@@ -130,6 +154,11 @@ def classify(ep: Episode) -> tuple[str, str, dict]:
                 f"before it reached the paddle{unplanned}", details)
     if not planned:
         return ("infeasible" if ep.plan.infeasible else "unreachable"), ep.plan.reason, details
+    below = robot_below_ground(ep)
+    if below is not None:
+        part, t_in, depth = below
+        return ("collided", f"the robot struck the ground: {part} at t = {t_in:.3f} s (down to "
+                f"{depth * 1e3:.1f} mm below it)", details)
     if first is None:
         return "missed", "the ball never touched the paddle", details
     ground_after = np.flatnonzero(ep.ground_event[first:] != ContactEvent.NONE)

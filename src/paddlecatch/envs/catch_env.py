@@ -17,7 +17,7 @@ seed, then the throw ``paddlecatch run random --throws F --seed S`` would run.
 
 Observation and action spaces: :mod:`paddlecatch.envs.spaces`; reward:
 :mod:`paddlecatch.envs.reward`; ``terminated`` / ``info["outcome"]``:
-:mod:`paddlecatch.envs.judge` (caught, dropped, blocked, missed; ``truncated``
+:mod:`paddlecatch.envs.judge` (caught, dropped, blocked, missed, collided; ``truncated``
 at ``max_time_s``, outcome ``timeout``).
 """
 

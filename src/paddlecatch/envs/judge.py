@@ -12,6 +12,8 @@ thresholds, to each 1 ms tick:
   the paddle;
 * ``dropped``: after touching the paddle, it strikes another part, the ground,
   or leaves the scene;
+* ``collided``: a part of the robot (its capsules or the disc) goes more than
+  ``outcome.GROUND_TOLERANCE`` below the ground, whatever the ball does;
 * ``caught``: it rests on the paddle - touching it, slower than
   ``outcome.REST_SPEED`` relative to it - while the arm is still, for
   ``rest_hold_s``, and its relative velocity changes by less than
@@ -32,12 +34,19 @@ import numpy as np
 
 from paddlecatch.ball.physics import ContactEvent, StepResult
 from paddlecatch.control import kernels as K
-from paddlecatch.outcome import CREEP_ACCEL, CREEP_WINDOW, MAX_SEPARATION, REST_SPEED
+from paddlecatch.outcome import (
+    CREEP_ACCEL,
+    CREEP_WINDOW,
+    GROUND_TOLERANCE,
+    MAX_SEPARATION,
+    REST_SPEED,
+)
+from paddlecatch.robot.collision_kernels import BodyClearance
 from paddlecatch.planning.system import CatchSystem
 from paddlecatch.simulator import Simulator
 
 IN_PLAY, TIMEOUT = "in_play", "timeout"
-ENDINGS = ("caught", "dropped", "blocked", "missed")
+ENDINGS = ("caught", "dropped", "blocked", "missed", "collided")
 SCENE_HALF_WIDTH = 10.0  # m: the ball leaves the scene beyond |x| or |y| of this
 SCENE_HEIGHT = 10.0  # m: ... or above this height
 
@@ -59,6 +68,7 @@ class OutcomeJudge:
         physics = system.physics
         self.dt, self.tolerance = physics.dt, physics.contact_tolerance
         self.part_names = system.collision.names
+        self._body = BodyClearance(system.collision)  # the robot's lowest point, per tick
         self.gap_ticks = round(MAX_SEPARATION / self.dt)
         self.hold_ticks = max(1, round(rest_hold_s / self.dt))
         self.arm_rest_speed = arm_rest_speed
@@ -90,6 +100,11 @@ class OutcomeJudge:
             return True
         k, t = sim.k, sim.t
         ball = step.state
+        lowest, part = self._body.lowest(sim.q)
+        if lowest < -GROUND_TOLERANCE:  # as paddlecatch.outcome.classify
+            name = self._body.cm.part_names[part]
+            return self._end("collided", f"the robot struck the ground: {name} "
+                             f"{-lowest * 1e3:.1f} mm below it at t = {t:.3f} s")
         touching = step.paddle_gap_raw <= self.tolerance
         if self.first_contact_t is None and step.paddle_gap_raw <= 0.0:
             self._first_contact(t, sim, step)

@@ -8,7 +8,7 @@ import math
 from paddlecatch.envs.config import RewardConfig
 from paddlecatch.simulator import Simulator
 
-FAILURES = ("dropped", "blocked", "missed")
+FAILURES = ("dropped", "blocked", "missed", "collided")
 
 
 def step_reward(cfg: RewardConfig, sim: Simulator, standoff: float, step_s: float,
@@ -19,7 +19,7 @@ def step_reward(cfg: RewardConfig, sim: Simulator, standoff: float, step_s: floa
     distance from resting on the disc centre [m] (``standoff``: ball radius plus half the
     disc's thickness) and u = |v_ball - v_tip| its speed relative to the disc centre
     [m/s]; plus ``success_bonus`` when ``outcome`` is ``caught``, minus
-    ``failure_penalty`` when it is dropped, blocked or missed.
+    ``failure_penalty`` when it is dropped, blocked, missed or collided.
     """
     ball = sim.ball
     d = max(math.dist(ball.p_world.tolist(), sim.arm.p_world_tip[0].tolist()) - standoff, 0.0)

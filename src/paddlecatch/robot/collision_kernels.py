@@ -394,3 +394,13 @@ class BodyClearance:
                                               self._R_disc, cm.disc_radius, cm.disc_thickness,
                                               self.cap)
         return min(paddle, arm)
+
+    def lowest(self, q: np.ndarray) -> tuple[float, int]:
+        """(lowest height [m] of the robot at q (7,) [rad] - its ground parts' capsules and
+        the disc, < 0 below the floor - and that part's index, C = the disc)."""
+        cm, a, b = self.cm, self._a, self._b
+        capsules_into(np.ascontiguousarray(q, dtype=float), *self._args, *self._work, a, b,
+                      self._R_disc, self._p_disc)
+        z, part = ground_clearance(a, b, cm.radius, cm.ground_parts, self._p_disc, self._R_disc,
+                                   cm.disc_radius, cm.disc_thickness)
+        return float(z), int(part)

@@ -20,7 +20,7 @@ REPORT_HTML = "report.html"
 PLOTS = ("catch_rate_vs_speed", "arrival_map", "outcome_counts", "planning_time")
 OUTCOME_COLOURS = {"caught": "tab:green", "blocked": "tab:red", "dropped": "tab:orange",
                    "missed": "tab:purple", "unreachable": "tab:gray", "infeasible": "tab:blue",
-                   "released": "tab:cyan"}
+                   "released": "tab:cyan", "collided": "tab:brown"}
 SPEED_BINS = 8  # bins of the catch-rate plot
 
 
