@@ -144,8 +144,8 @@ class SensedCatch:
         est = sensing.estimator
         self.system = system
         self.cfg = sensing.replan
-        self.planner_system = planning_system(system, est.drag, est.drag_coefficient,
-                                              self.cfg.intercept_lead_s)
+        lead = None if system.profile.recover_bounces else self.cfg.intercept_lead_s
+        self.planner_system = planning_system(system, est.drag, est.drag_coefficient, lead)
         self.sensor = make_sensor("camera", sensing.camera, est, system.physics)
         self.plans: list[PlanRecord] = []
         self.plan: PlanResult | None = None

@@ -23,7 +23,12 @@ class ReplanConfig:
         min_lead_s: no new plan later than this before stage 1 ends [s] (the planned
             intercept, or the closing window's start; the last plan stands).
         intercept_lead_s: a plan from the waiting arm meets the ball this long after
-            it is made at the earliest [s] (None: the planner's ``min_lead_time``).
+            it is made at the earliest [s] (None: the planner's ``min_lead_time``, 0.1 s,
+            perfect sensing's), so that the estimate converges and the closing window
+            has room before the touch. Ideal arm, gentle lobs, drag on, 3 mm, seeds
+            0-199: caught 185 -> 193 (MuJoCo confirming 167 -> 174). For a profile that
+            catches over bounces (``panda``: partial matches, which need every
+            millisecond of stage 1) the planner's own.
         separation_m: once the paddle has felt the ball, it is believed to ride on the
             face until a measurement shows it this far off it [m].
         blend_s: after a retarget of the moving ideal arm, its command blends from the
@@ -58,7 +63,7 @@ class ReplanConfig:
     tol_position_m: float = 0.004
     tol_velocity_mps: float = 0.03
     min_lead_s: float = 0.08
-    intercept_lead_s: float | None = None
+    intercept_lead_s: float | None = 0.2
     separation_m: float = 0.015
     blend_s: float = 0.03
     while_moving: bool = True
