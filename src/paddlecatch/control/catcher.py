@@ -212,16 +212,15 @@ class Catcher:
             dq = dq_des
         # the commands are fresh arrays, never changed after they are returned: kept as they are
         self._dq_before, self._dq_last = self._dq_last, dq
-        executed = np.zeros(7) if self.phase == Phase.FROZEN and self.limiter is None else dq
-        self._p_tip_last = arm.p_world_tip[0].copy()
-        self._v_tip_expected = arm.J_world_tip[0, :3] @ executed
         if self.replan_enabled:
             self._watch_separation(t, arm, p_ball, v_ball)
         resting = self.limiter is None or self.limiter.at_rest
         if self._ramp_done and resting and self.arm_stopped_t is None:
             self.arm_stopped_t = t
         if self.phase == Phase.FROZEN and self.limiter is None:
-            return np.zeros(7)  # the ideal arm freezes at once; a Panda brakes within limits
+            dq = np.zeros(7)  # the ideal arm freezes at once; a Panda brakes within limits
+        self._p_tip_last = arm.p_world_tip[0].copy()
+        self._v_tip_expected = arm.J_world_tip[0, :3] @ dq  # what _tip_drift compares with
         return dq
 
     BODY_LOOKAHEAD = 0.05  # s: the command is checked this far ahead (a Panda's braking)
