@@ -165,3 +165,23 @@ def test_a_pool_that_cannot_be_raised_plans_on_the_free_cores(monkeypatch):
         assert n == 1
     monkeypatch.undo()
     assert {t: os.sched_getscheduler(t) for t in tids} == policies
+
+
+def test_one_blas_thread_limits_blas_inside_and_restores_it():
+    """Inside the block every BLAS library numpy loaded runs one thread; on the way out
+    (also on an exception) each gets its count back."""
+    from threadpoolctl import threadpool_info
+
+    from paddlecatch.blas_threads import one_blas_thread
+
+    def blas_threads():
+        return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+    before = blas_threads()
+    assert before  # numpy's BLAS is loaded
+    with one_blas_thread():
+        assert blas_threads() == [1] * len(before)
+    assert blas_threads() == before
+    with pytest.raises(RuntimeError), one_blas_thread():
+        raise RuntimeError("inside")
+    assert blas_threads() == before

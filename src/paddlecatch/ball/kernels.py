@@ -17,38 +17,43 @@ from paddlecatch.identity_cache import by_identity
 @njit(cache=True, nogil=True, error_model="numpy")
 def _flight(p, v, w, steps, dt, g, k_drag, r, e_ground, mu_ground, rest_speed, k_inertia):
     out = np.empty((steps + 1, 9))
-    p, v, w = p.copy(), v.copy(), w.copy()
+    # scalars, not (3,) arrays: an array expression per step allocated (half the time)
+    p0, p1, p2 = p[0], p[1], p[2]
+    v0, v1, v2 = v[0], v[1], v[2]
+    w0, w1 = w[0], w[1]
     for i in range(steps + 1):
-        speed = np.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
-        out[i, 0:3] = p
-        out[i, 3:6] = v
-        out[i, 6] = -k_drag * speed * v[0]
-        out[i, 7] = -k_drag * speed * v[1]
-        out[i, 8] = -g - k_drag * speed * v[2]
+        speed = np.sqrt(v0 ** 2 + v1 ** 2 + v2 ** 2)
+        out[i, 0], out[i, 1], out[i, 2] = p0, p1, p2
+        out[i, 3], out[i, 4], out[i, 5] = v0, v1, v2
+        out[i, 6] = -k_drag * speed * v0
+        out[i, 7] = -k_drag * speed * v1
+        out[i, 8] = -g - k_drag * speed * v2
         if i == steps:
             break
         # flight (semi-implicit Euler), drag from the velocity at the start of the step
-        v[0] += -k_drag * speed * v[0] * dt
-        v[1] += -k_drag * speed * v[1] * dt
-        v[2] += (-g - k_drag * speed * v[2]) * dt
-        p += v * dt
-        if p[2] - r <= 0.0:
+        v0 += -k_drag * speed * v0 * dt
+        v1 += -k_drag * speed * v1 * dt
+        v2 += (-g - k_drag * speed * v2) * dt
+        p0 += v0 * dt
+        p1 += v1 * dt
+        p2 += v2 * dt
+        if p2 - r <= 0.0:
             # contact point velocity u = v + w x (-r n), n = +z
-            u0, u1, u2 = v[0] - r * w[1], v[1] + r * w[0], v[2]
+            u0, u1, u2 = v0 - r * w1, v1 + r * w0, v2
             if u2 < 0.0:
                 dv_n = -u2 if -u2 < rest_speed else -(1.0 + e_ground) * u2
-                v[2] += dv_n
+                v2 += dv_n
                 j0, j1 = -u0 / (1.0 + 1.0 / k_inertia), -u1 / (1.0 + 1.0 / k_inertia)
                 j_norm = np.sqrt(j0 * j0 + j1 * j1)
                 j_max = mu_ground * dv_n
                 if j_norm > j_max:
                     j0, j1 = j0 * j_max / j_norm, j1 * j_max / j_norm
-                v[0] += j0
-                v[1] += j1
+                v0 += j0
+                v1 += j1
                 # w -= (n x j) / (k r), n x j = (-j1, j0, 0)
-                w[0] += j1 / (k_inertia * r)
-                w[1] -= j0 / (k_inertia * r)
-            p[2] = r
+                w0 += j1 / (k_inertia * r)
+                w1 -= j0 / (k_inertia * r)
+            p2 = r
     return out
 
 

@@ -66,23 +66,9 @@ def _rollouts(
     k_p, k_n, k_0, mu, zone = gains
     k_bp, k_bd, f_min, ramp, max_rate = ball_gains
     B = len(rows)
-    max_pos = np.zeros(B)
-    max_nrm = np.zeros(B)
-    c_pos = np.full(B, np.inf)
-    c_vel = np.full(B, np.inf)
-    c_nrm = np.full(B, np.inf)
-    q_c = np.empty((B, 7))
-    J_c = np.zeros((B, 5, 7))
-    low = np.full(B, np.inf)
-    max_dq = np.zeros((B, 7))
-    max_nse = np.zeros(B)
-    max_acc = np.zeros((B, 7))
-    max_jrk = np.zeros((B, 7))
-    min_margin = np.full(B, np.inf)
-    min_self, min_height, min_ball = np.full(B, np.inf), np.full(B, np.inf), np.full(B, np.inf)
-    min_arm = np.full(B, np.inf)
-    turn = np.zeros(B)
-    dq_c, ddq_c = np.zeros((B, 7)), np.zeros((B, 7))
+    # every record in one buffer (see _SECTIONS): returning twenty arrays cost 30 us a call
+    # in boxing them, a plan makes a dozen calls
+    out = np.empty(_WIDTH * B)
     (frame_c, a_loc_c, b_loc_c, R7d_c, p7d_c, rad_c, pairs_c, arm_pairs_c, ground_c, disc_r,
      disc_h, r_ball) = body
     C = rad_c.shape[0]
@@ -109,7 +95,9 @@ def _rollouts(
         row_arm = np.inf
         n_face_prev = np.zeros(3)
         q = q0.copy()
-        q_c[b] = q0
+        q_c_row = q0.copy()  # the contact records, written out at the row's end
+        J_c_row, dq_c_row, ddq_c_row = np.zeros((5, 7)), np.zeros(7), np.zeros(7)
+        c_pos_row, c_vel_row, c_nrm_row = np.inf, np.inf, np.inf
         p_tip, R_face, J = np.empty(3), np.empty((3, 3)), np.empty((6, 7))
         J5, dq, e_p, e_n = np.empty((5, 7)), np.empty(7), np.empty(3), np.empty(3)
         p_d, v_d, n_d, w_d = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -157,8 +145,8 @@ def _rollouts(
         for k in range(k_begin, k_end + 1):
             t = t_start + k * dt
             if k == k_contact:  # the state a resumed stage 2 starts from
-                dq_c[b] = dq_prev
-                ddq_c[b] = acc_prev
+                dq_c_row[:] = dq_prev
+                ddq_c_row[:] = acc_prev
             K.fk_into(q, Rp_, pp_, R7_, p7_, face_i, work, p_tip, R_face, J)
             if k % stride == 0 or k == k_contact:
                 CK.capsules_into(q, Rp_, pp_, frame_, a_loc, b_loc, R7d, p7d, R_joint, p_joint,
@@ -231,17 +219,17 @@ def _rollouts(
                     over = over or (abs(dq[j]) > lim_[0, j] or abs(acc_j) > lim_[1, j]
                                     or abs(jrk_j) > lim_[2, j])
             if over:  # past the limits: this candidate is out, stop unrolling it
-                c_pos[b] = np.inf
-                c_vel[b] = np.inf
-                c_nrm[b] = np.inf
+                c_pos_row = np.inf
+                c_vel_row = np.inf
+                c_nrm_row = np.inf
                 break
             if k == k_contact:
-                c_vel[b] = np.sqrt(sum([((p_tip[r] - p_prev[r]) / dt - v_spline_c[r]) ** 2
-                                        for r in range(3)]))
-                c_pos[b] = ep
-                c_nrm[b] = en
-                q_c[b] = q
-                J_c[b] = J5
+                c_vel_row = np.sqrt(sum([((p_tip[r] - p_prev[r]) / dt - v_spline_c[r]) ** 2
+                                         for r in range(3)]))
+                c_pos_row = ep
+                c_nrm_row = en
+                q_c_row[:] = q
+                J_c_row[:, :] = J5
             if k > k_contact:
                 err = 0.0
                 for r in range(3):
@@ -253,14 +241,57 @@ def _rollouts(
             v_cmd_prev[:] = v_d
             n_cmd_prev[:] = n_d
             p_prev[:] = p_tip
-        max_pos[b], max_nrm[b], low[b], max_nse[b] = row_pos, row_nrm, row_low, row_nse
-        min_margin[b] = row_margin
-        min_self[b], min_height[b], min_ball[b] = row_self, row_height, row_ball
-        min_arm[b] = row_arm
-        turn[b] = row_turn
-        max_dq[b], max_acc[b], max_jrk[b] = row_dq, row_acc, row_jrk
-    return (max_pos, max_nrm, c_pos, c_vel, c_nrm, q_c, J_c, low, max_dq, max_nse, max_acc,
-            max_jrk, min_margin, min_self, min_arm, min_height, min_ball, turn, dq_c, ddq_c)
+        scalars = (row_pos, row_nrm, c_pos_row, c_vel_row, c_nrm_row, row_low, row_nse,
+                   row_margin, row_self, row_arm, row_height, row_ball, row_turn)
+        for f in range(len(scalars)):
+            out[_SCALAR_AT[f] * B + b] = scalars[f]
+        for f, vector in enumerate((q_c_row, row_dq, row_acc, row_jrk, dq_c_row, ddq_c_row)):
+            at = _VECTOR_AT[f] * B + 7 * b
+            for j in range(7):
+                out[at + j] = vector[j]
+        at = _JACOBIAN_AT * B + 35 * b
+        for r in range(5):
+            for j in range(7):
+                out[at + 7 * r + j] = J_c_row[r, j]
+    return out
+
+
+# The kernel's records in one flat buffer of _WIDTH * B values: (name, values per row) of
+# each section in order, each section row by row (every field a C-contiguous view)
+_SECTIONS = (("max_position_error", 1), ("max_normal_error", 1), ("contact_position_error", 1),
+             ("contact_velocity_error", 1), ("contact_normal_error", 1), ("q_contact", 7),
+             ("J_task_contact", 35), ("min_disc_height", 1), ("max_joint_speed", 7),
+             ("max_normal_speed_error", 1), ("max_joint_accel", 7), ("max_joint_jerk", 7),
+             ("min_joint_margin", 1), ("min_self_clearance", 1), ("min_arm_clearance", 1),
+             ("min_robot_height", 1), ("min_ball_clearance", 1), ("turning_deceleration", 1),
+             ("dq_contact", 7), ("ddq_contact", 7))
+_OFFSETS = {name: int(sum(w for _, w in _SECTIONS[:k])) for k, (name, _) in enumerate(_SECTIONS)}
+_WIDTH = int(sum(w for _, w in _SECTIONS))
+# in the kernel's order: its scalar records, its (7,) records, the Jacobian's offset
+_SCALAR_AT = np.array([_OFFSETS[name] for name in (
+    "max_position_error", "max_normal_error", "contact_position_error", "contact_velocity_error",
+    "contact_normal_error", "min_disc_height", "max_normal_speed_error", "min_joint_margin",
+    "min_self_clearance", "min_arm_clearance", "min_robot_height", "min_ball_clearance",
+    "turning_deceleration")])
+_VECTOR_AT = np.array([_OFFSETS[name] for name in (
+    "q_contact", "max_joint_speed", "max_joint_accel", "max_joint_jerk", "dq_contact",
+    "ddq_contact")])
+_JACOBIAN_AT = _OFFSETS["J_task_contact"]
+_SHAPES = {"q_contact": (7,), "J_task_contact": (5, 7), "max_joint_speed": (7,),
+           "max_joint_accel": (7,), "max_joint_jerk": (7,), "dq_contact": (7,),
+           "ddq_contact": (7,)}
+assert set(RolloutResult._fields) <= set(_OFFSETS) and _SHAPES.keys() <= _OFFSETS.keys()
+
+
+def _unpack(flat: np.ndarray, B: int) -> tuple[RolloutResult, np.ndarray, np.ndarray]:
+    """The kernel's buffer as a RolloutResult and the rows' contact joint velocity and
+    acceleration (views into it)."""
+    fields = {}
+    for name, width in _SECTIONS:
+        at = _OFFSETS[name] * B
+        fields[name] = flat[at:at + width * B].reshape((B,) + _SHAPES.get(name, ()))
+    dq_c, ddq_c = fields.pop("dq_contact"), fields.pop("ddq_contact")
+    return RolloutResult(**fields), dq_c, ddq_c
 
 
 def _abort_limits(system: CatchSystem) -> np.ndarray:
@@ -387,9 +418,9 @@ def fast_rollout(
         *((_NO_STATE,) * 3 if resume is None
           else (np.ascontiguousarray(x, dtype=float) for x in resume)),
     )
-    result = RolloutResult(*out[:-2])
+    result, dq_c, ddq_c = _unpack(out, len(spline.t_c) if rows is None else len(rows))
     if with_state:
-        return result, ContactState(result.q_contact, out[-2], out[-1])
+        return result, ContactState(result.q_contact, dq_c, ddq_c)
     return result
 
 
