@@ -23,13 +23,15 @@ def test_batched_rollout_equals_loop(system):
 
 def test_stopping_at_a_failed_body_check_changes_no_verdict(system):
     """fast_rollout(stop_at_collision=True) stops a candidate in stage 2 at the first
-    body check it fails: every candidate passes or fails exactly as when unrolled to
-    the end (underhand tosses whose stage 2 folds the paddle into the arm)."""
+    body check it fails, or at its first joint speed past the whip bound: every
+    candidate passes or fails exactly as when unrolled to the end; a whip is recorded
+    as there unless a body check stopped the candidate before it (underhand tosses
+    whose stage 2 folds the paddle into the arm or whips it)."""
     from paddlecatch.episode import with_start_pose
     from paddlecatch.planning.fast_rollout import fast_rollout
-    from paddlecatch.planning.intercept import passes
+    from paddlecatch.planning.intercept import accept, passes
 
-    failed = 0
+    failed = whips = 0
     for seed in (3, 91):
         sc = get_scenario("random", seed, "toss")
         sy, ball = with_start_pose(system, sc), sc.initial_state()
@@ -45,5 +47,10 @@ def test_stopping_at_a_failed_body_check_changes_no_verdict(system):
         ok = passes(sy, full)
         assert np.array_equal(ok, passes(sy, cut))
         assert np.array_equal(full.q_contact, cut.q_contact)  # stage 1 is never cut
+        whip, checks = ~accept(sy, full)["no_whip"], accept(sy, cut)
+        body = ~(checks["no_self_collision"] & checks["no_arm_collision"]
+                 & checks["clear_of_ball_path"] & checks["robot_above_ground"])
+        assert np.array_equal(whip & ~body, ~checks["no_whip"] & ~body)
         failed += int(np.sum(~ok))
-    assert failed > 0  # some candidates do fail after the intercept
+        whips += int(np.sum(whip))
+    assert failed > 0 and whips > 0  # some candidates do fail after the intercept, some whip

@@ -207,6 +207,7 @@ def _rollouts(
             rim = disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0))
             row_low = min(row_low, p_tip[2] - rim)
             over = False
+            whip = False
             if not (stage1_only and k == k_contact):  # stage 1's own motion only
                 for j in range(7):
                     acc_j = (dq[j] - dq_prev[j]) / dt
@@ -218,10 +219,13 @@ def _rollouts(
                     acc_prev[j] = acc_j
                     over = over or (abs(dq[j]) > lim_[0, j] or abs(acc_j) > lim_[1, j]
                                     or abs(jrk_j) > lim_[2, j])
+                    whip = whip or abs(dq[j]) > clear_lim[4 + j]
             if over:  # past the limits: this candidate is out, stop unrolling it
                 c_pos_row = np.inf
                 c_vel_row = np.inf
                 c_nrm_row = np.inf
+                break
+            if whip and k > k_contact:  # stage 2 has failed the whip check: rejected
                 break
             if k == k_contact:
                 c_vel_row = np.sqrt(sum([((p_tip[r] - p_prev[r]) / dt - v_spline_c[r]) ** 2
@@ -280,18 +284,17 @@ _JACOBIAN_AT = _OFFSETS["J_task_contact"]
 _SHAPES = {"q_contact": (7,), "J_task_contact": (5, 7), "max_joint_speed": (7,),
            "max_joint_accel": (7,), "max_joint_jerk": (7,), "dq_contact": (7,),
            "ddq_contact": (7,)}
-assert set(RolloutResult._fields) <= set(_OFFSETS) and _SHAPES.keys() <= _OFFSETS.keys()
+
+
+_LAYOUT = tuple((_OFFSETS[name], width, _SHAPES.get(name, ())) for name, width in _SECTIONS)
+assert tuple(name for name, _ in _SECTIONS[:-2]) == RolloutResult._fields
 
 
 def _unpack(flat: np.ndarray, B: int) -> tuple[RolloutResult, np.ndarray, np.ndarray]:
     """The kernel's buffer as a RolloutResult and the rows' contact joint velocity and
     acceleration (views into it)."""
-    fields = {}
-    for name, width in _SECTIONS:
-        at = _OFFSETS[name] * B
-        fields[name] = flat[at:at + width * B].reshape((B,) + _SHAPES.get(name, ()))
-    dq_c, ddq_c = fields.pop("dq_contact"), fields.pop("ddq_contact")
-    return RolloutResult(**fields), dq_c, ddq_c
+    views = [flat[at * B:(at + width) * B].reshape((B,) + shape) for at, width, shape in _LAYOUT]
+    return RolloutResult._make(views[:-2]), views[-2], views[-1]
 
 
 def _abort_limits(system: CatchSystem) -> np.ndarray:
@@ -320,15 +323,17 @@ def _constants(system: CatchSystem) -> tuple:
             body_args(system), collision_stride(system))
 
 
-_NO_BOUNDS = np.full(4, -np.inf)
+_NO_BOUNDS = np.r_[np.full(4, -np.inf), np.full(7, np.inf)]
 
 
 @by_identity
 def _clearance_bounds(system: CatchSystem) -> np.ndarray:
-    """(4,) the self clearance, ball clearance, robot height and arm clearance [m] under
-    which a candidate fails (:func:`paddlecatch.planning.intercept.accept`)."""
+    """(11,) the self clearance, ball clearance, robot height and arm clearance [m] under
+    which a candidate fails (:func:`paddlecatch.planning.intercept.accept`), then the
+    joint speeds [rad/s] over which it whips (``planner.max_speed_ratio`` times Franka's)."""
     p = system.planner
-    return np.array([p.self_clearance, p.ball_clearance, p.min_robot_height, p.arm_clearance])
+    return np.r_[p.self_clearance, p.ball_clearance, p.min_robot_height, p.arm_clearance,
+                 p.max_speed_ratio * system.profile.limits.dq_max]
 
 
 def body_args(system: CatchSystem) -> tuple:
@@ -379,8 +384,9 @@ def fast_rollout(
     ball on it (up to the intercept, then along the stopping path; None: not
     measured, ``min_ball_clearance`` is inf). ``stop_at_collision``: stop unrolling a
     candidate in stage 2 at the first body check it fails (ball clearance, self
-    clearance or height under the planner's bound: it is rejected whatever
-    follows, as past the limits); its stage-2 records are then those up to there.
+    clearance or height under the planner's bound) or at its first joint speed past
+    the whip bound (``planner.max_speed_ratio``): it is rejected whatever follows, as
+    past the limits; its stage-2 records are then those up to there.
     ``joint_dq``: (len(rows), K, 7) stage 1 in joint space - row b's commands for its
     first K ticks from ``t0`` (its planned joint motion,
     :mod:`paddlecatch.planning.joint_motion`) in place of the tracked spline, up to
