@@ -306,7 +306,7 @@ def decelerate_into(p_ball, v_ball, p_ref, v_ref, a_ref, n_c, n_prev, g_world, s
     q0, q1, q2 = n_prev[0], n_prev[1], n_prev[2]
     cos = min(max(q0 * t0 + q1 * t1 + q2 * t2, -1.0), 1.0)
     max_angle = max_normal_rate * dt
-    if np.arccos(cos) > max_angle:
+    if cos < np.cos(max_angle):  # turning more than max_angle (arccos is decreasing)
         d0, d1, d2 = t0 - cos * q0, t1 - cos * q1, t2 - cos * q2
         m = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if m > 0.0:

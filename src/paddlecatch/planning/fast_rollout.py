@@ -199,10 +199,12 @@ def _rollouts(
             if not joint:
                 K.track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest_, length_scale,
                              k_p, k_n, k_0, mu, d_joint_, q_range_, zone, work, J5, dq, e_p, e_n)
-            ep = np.sqrt(e_p[0] ** 2 + e_p[1] ** 2 + e_p[2] ** 2)
-            en = np.arcsin(min(np.sqrt(e_n[0] ** 2 + e_n[1] ** 2 + e_n[2] ** 2), 1.0))
-            row_pos = max(row_pos, ep)
-            row_nrm = max(row_nrm, en)
+            # squared errors per tick, the root and the angle at the row's end (and the
+            # contact tick): both are increasing, so the worst is the same
+            ep2 = e_p[0] ** 2 + e_p[1] ** 2 + e_p[2] ** 2
+            en2 = e_n[0] ** 2 + e_n[1] ** 2 + e_n[2] ** 2
+            row_pos = max(row_pos, ep2)
+            row_nrm = max(row_nrm, en2)
             nz = R_face[2, 2]
             rim = disc_radius * np.sqrt(min(max(1.0 - nz * nz, 0.0), 1.0))
             row_low = min(row_low, p_tip[2] - rim)
@@ -230,8 +232,8 @@ def _rollouts(
             if k == k_contact:
                 c_vel_row = np.sqrt(sum([((p_tip[r] - p_prev[r]) / dt - v_spline_c[r]) ** 2
                                          for r in range(3)]))
-                c_pos_row = ep
-                c_nrm_row = en
+                c_pos_row = np.sqrt(ep2)
+                c_nrm_row = np.arcsin(min(np.sqrt(en2), 1.0))
                 q_c_row[:] = q
                 J_c_row[:, :] = J5
             if k > k_contact:
@@ -245,6 +247,7 @@ def _rollouts(
             v_cmd_prev[:] = v_d
             n_cmd_prev[:] = n_d
             p_prev[:] = p_tip
+        row_pos, row_nrm = np.sqrt(row_pos), np.arcsin(min(np.sqrt(row_nrm), 1.0))
         scalars = (row_pos, row_nrm, c_pos_row, c_vel_row, c_nrm_row, row_low, row_nse,
                    row_margin, row_self, row_arm, row_height, row_ball, row_turn)
         for f in range(len(scalars)):
