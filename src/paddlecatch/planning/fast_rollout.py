@@ -287,8 +287,6 @@ _JACOBIAN_AT = _OFFSETS["J_task_contact"]
 _SHAPES = {"q_contact": (7,), "J_task_contact": (5, 7), "max_joint_speed": (7,),
            "max_joint_accel": (7,), "max_joint_jerk": (7,), "dq_contact": (7,),
            "ddq_contact": (7,)}
-
-
 _LAYOUT = tuple((_OFFSETS[name], width, _SHAPES.get(name, ())) for name, width in _SECTIONS)
 assert tuple(name for name, _ in _SECTIONS[:-2]) == RolloutResult._fields
 
