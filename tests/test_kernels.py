@@ -270,3 +270,14 @@ def test_world_step_is_arm_kinematics_then_ball_step(system):
             assert want.paddle_gap_raw <= 0.0  # the contact branch was exercised
         elif trial < 6:
             assert want.body_part >= 0 and want.body_gap_raw < 0.0  # link3 (or a neighbour)
+
+
+def test_linear_velocity_is_the_jacobians_product(system):
+    """K.linear_velocity (the catcher's per-tick J dq, kept off BLAS) equals numpy's
+    product on the arm's own Jacobians."""
+    rng = np.random.default_rng(5)
+    q = system.q_start + rng.normal(scale=0.3, size=(5, 7))
+    _, _, J = system.kinematics.forward(q)
+    for Jb in J:
+        dq = rng.normal(size=7)
+        assert np.allclose(K.linear_velocity(Jb, dq), Jb[:3] @ dq, atol=1e-12, rtol=0)

@@ -220,7 +220,7 @@ class Catcher:
         if self.phase == Phase.FROZEN and self.limiter is None:
             dq = np.zeros(7)  # the ideal arm freezes at once; a Panda brakes within limits
         self._p_tip_last = arm.p_world_tip[0].copy()
-        self._v_tip_expected = arm.J_world_tip[0, :3] @ dq  # what _tip_drift compares with
+        self._v_tip_expected = K.linear_velocity(arm.J_world_tip[0], dq)  # for _tip_drift
         return dq
 
     BODY_LOOKAHEAD = 0.05  # s: the command is checked this far ahead (a Panda's braking)
@@ -412,7 +412,7 @@ class Catcher:
 
     def _dq_tip(self, arm: ArmKinematics) -> np.ndarray:
         """Tip velocity of the last command [m/s]."""
-        return arm.J_world_tip[0, :3] @ self._dq_last
+        return K.linear_velocity(arm.J_world_tip[0], self._dq_last)
 
     def _track(self, t, q, arm, p_ball, v_ball) -> np.ndarray:
         joint = self.targets.joint_dq

@@ -147,6 +147,20 @@ def track_into(p_tip, R_face, J, q, p_d, v_d, n_d, w_d, q_rest, length_scale,
 
 
 @njit(**JIT)
+def linear_velocity(J, dq):
+    """(3,) the tip velocity J[:3] dq [m/s] of the joint velocity ``dq`` (7,) [rad/s] from
+    the tip Jacobian ``J`` (6, 7): numpy's matmul hands a product this small to BLAS,
+    whose threads cost 10-15 us a controller tick to wake."""
+    out = np.empty(3)
+    for r in range(3):
+        acc = 0.0
+        for k in range(7):
+            acc += J[r, k] * dq[k]
+        out[r] = acc
+    return out
+
+
+@njit(**JIT)
 def smoothstep7(s):
     s = min(max(s, 0.0), 1.0)
     return s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3), 140 * s**3 * (1 - s) ** 3
