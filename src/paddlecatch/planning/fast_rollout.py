@@ -264,7 +264,8 @@ def _rollouts(
 
 
 # The kernel's records in one flat buffer of _WIDTH * B values: (name, values per row) of
-# each section in order, each section row by row (every field a C-contiguous view)
+# each section in order, each section row by row (every field a C-contiguous view). The
+# kernel writes its scalar records, then its (7,) records, in this order
 _SECTIONS = (("max_position_error", 1), ("max_normal_error", 1), ("contact_position_error", 1),
              ("contact_velocity_error", 1), ("contact_normal_error", 1), ("q_contact", 7),
              ("J_task_contact", 35), ("min_disc_height", 1), ("max_joint_speed", 7),
@@ -272,22 +273,13 @@ _SECTIONS = (("max_position_error", 1), ("max_normal_error", 1), ("contact_posit
              ("min_joint_margin", 1), ("min_self_clearance", 1), ("min_arm_clearance", 1),
              ("min_robot_height", 1), ("min_ball_clearance", 1), ("turning_deceleration", 1),
              ("dq_contact", 7), ("ddq_contact", 7))
-_OFFSETS = {name: int(sum(w for _, w in _SECTIONS[:k])) for k, (name, _) in enumerate(_SECTIONS)}
+_OFFSETS = np.cumsum([0] + [w for _, w in _SECTIONS[:-1]])
 _WIDTH = int(sum(w for _, w in _SECTIONS))
-# in the kernel's order: its scalar records, its (7,) records, the Jacobian's offset
-_SCALAR_AT = np.array([_OFFSETS[name] for name in (
-    "max_position_error", "max_normal_error", "contact_position_error", "contact_velocity_error",
-    "contact_normal_error", "min_disc_height", "max_normal_speed_error", "min_joint_margin",
-    "min_self_clearance", "min_arm_clearance", "min_robot_height", "min_ball_clearance",
-    "turning_deceleration")])
-_VECTOR_AT = np.array([_OFFSETS[name] for name in (
-    "q_contact", "max_joint_speed", "max_joint_accel", "max_joint_jerk", "dq_contact",
-    "ddq_contact")])
-_JACOBIAN_AT = _OFFSETS["J_task_contact"]
-_SHAPES = {"q_contact": (7,), "J_task_contact": (5, 7), "max_joint_speed": (7,),
-           "max_joint_accel": (7,), "max_joint_jerk": (7,), "dq_contact": (7,),
-           "ddq_contact": (7,)}
-_LAYOUT = tuple((_OFFSETS[name], width, _SHAPES.get(name, ())) for name, width in _SECTIONS)
+_SCALAR_AT = np.array([at for at, (_, w) in zip(_OFFSETS, _SECTIONS) if w == 1])
+_VECTOR_AT = np.array([at for at, (_, w) in zip(_OFFSETS, _SECTIONS) if w == 7])
+_JACOBIAN_AT = int(_OFFSETS[[name for name, _ in _SECTIONS].index("J_task_contact")])
+_LAYOUT = tuple((int(at), w, {1: (), 7: (7,), 35: (5, 7)}[w])
+                for at, (_, w) in zip(_OFFSETS, _SECTIONS))
 assert tuple(name for name, _ in _SECTIONS[:-2]) == RolloutResult._fields
 
 
